@@ -1,0 +1,186 @@
+//! The procedural anatomy's parameters (all lengths in mm), with the reference subject's values as
+//! defaults, and their validation.
+//!
+//! Geometry convention (see [`crate::axes`]): the lip opening is centred at the origin of the
+//! frontal plane; the labial face of the upper incisors passes through z = 0 at the midline; the
+//! dental arch bends backwards (−z) laterally with radius `arch_radius_mm`.
+
+use std::fmt;
+
+/// Named, documented anatomy parameters in mm.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct AnatomyParams {
+    /// Mouth width, corner to corner, measured along the dental arch (reference ≈ 52).
+    pub mouth_width_mm: f64,
+    /// Vertical gap between the lips at the midline at rest (lips slightly apart).
+    pub rest_lip_gap_mm: f64,
+    /// Upper lip height: lip opening to nose base (reference 15–20).
+    pub upper_lip_height_mm: f64,
+    /// Lower lip height: lip opening to the chin groove.
+    pub lower_lip_height_mm: f64,
+    /// Upper lip thickness front to back (reference ≈ 11).
+    pub upper_lip_thickness_mm: f64,
+    /// Lower lip thickness front to back (reference ≈ 13).
+    pub lower_lip_thickness_mm: f64,
+    /// Soft-tissue thickness over the bone away from the lips (reference ≈ 10, range 5–19).
+    pub tissue_thickness_mm: f64,
+    /// Radius of curvature of the dental arch in the transverse plane.
+    pub arch_radius_mm: f64,
+    /// Height of the upper incisor edge relative to the lip opening (negative: below it).
+    pub upper_incisor_edge_mm: f64,
+    /// Vertical overlap of the incisors (reference ≈ 3.4).
+    pub overbite_mm: f64,
+    /// Horizontal distance from the upper to the lower incisor labial face (reference ≈ 5).
+    pub overjet_mm: f64,
+    /// Radial width of one orbicularis-oris ring (four rings per lip half).
+    pub oo_ring_width_mm: f64,
+    /// Half-width of the modelled face patch (lateral extent to the fixed rim).
+    pub face_half_width_mm: f64,
+    /// Height of the patch above the lip opening (to the fixed rim below the nose).
+    pub face_top_mm: f64,
+    /// Depth of the patch below the lip opening (to the rim under the chin).
+    pub face_bottom_mm: f64,
+}
+
+impl Default for AnatomyParams {
+    fn default() -> Self {
+        Self {
+            mouth_width_mm: 52.0,
+            rest_lip_gap_mm: 2.0,
+            upper_lip_height_mm: 17.0,
+            lower_lip_height_mm: 17.0,
+            upper_lip_thickness_mm: 11.0,
+            lower_lip_thickness_mm: 13.0,
+            tissue_thickness_mm: 10.0,
+            arch_radius_mm: 45.0,
+            upper_incisor_edge_mm: -1.5,
+            overbite_mm: 3.4,
+            overjet_mm: 5.0,
+            oo_ring_width_mm: 4.0,
+            face_half_width_mm: 50.0,
+            face_top_mm: 25.0,
+            face_bottom_mm: 30.0,
+        }
+    }
+}
+
+/// A parameter outside its admissible range.
+#[derive(Debug, Clone, PartialEq)]
+pub struct AnatomyError {
+    /// The offending parameter's name (as in the FMU: `anatomy.<name>`).
+    pub parameter: &'static str,
+    /// Its value.
+    pub value: f64,
+    /// What was expected.
+    pub expected: String,
+}
+
+impl fmt::Display for AnatomyError {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(
+            f,
+            "anatomy parameter {} = {} is invalid: expected {}",
+            self.parameter, self.value, self.expected
+        )
+    }
+}
+
+impl std::error::Error for AnatomyError {}
+
+/// Admissible range of each parameter: (name, getter, min, max). The FMU declares the same
+/// bounds as min/max of its variables.
+pub const ANATOMY_RANGES: &[(&str, fn(&AnatomyParams) -> f64, f64, f64)] = &[
+    ("mouthWidth", |a| a.mouth_width_mm, 35.0, 70.0),
+    ("restLipGap", |a| a.rest_lip_gap_mm, 0.5, 8.0),
+    ("upperLipHeight", |a| a.upper_lip_height_mm, 12.0, 25.0),
+    ("lowerLipHeight", |a| a.lower_lip_height_mm, 12.0, 25.0),
+    ("upperLipThickness", |a| a.upper_lip_thickness_mm, 6.0, 19.0),
+    ("lowerLipThickness", |a| a.lower_lip_thickness_mm, 6.0, 19.0),
+    ("tissueThickness", |a| a.tissue_thickness_mm, 5.0, 19.0),
+    ("archRadius", |a| a.arch_radius_mm, 35.0, 80.0),
+    ("upperIncisorEdge", |a| a.upper_incisor_edge_mm, -6.0, 2.0),
+    ("overbite", |a| a.overbite_mm, 0.0, 6.0),
+    ("overjet", |a| a.overjet_mm, 1.0, 9.0),
+    ("ooRingWidth", |a| a.oo_ring_width_mm, 2.5, 6.0),
+    ("faceHalfWidth", |a| a.face_half_width_mm, 40.0, 70.0),
+    ("faceTop", |a| a.face_top_mm, 20.0, 40.0),
+    ("faceBottom", |a| a.face_bottom_mm, 20.0, 45.0),
+];
+
+impl AnatomyParams {
+    /// Checks every parameter against [`ANATOMY_RANGES`] and the combinations that would give a
+    /// broken mesh; the error names the first offending parameter.
+    pub fn validate(&self) -> Result<(), AnatomyError> {
+        for &(name, get, lo, hi) in ANATOMY_RANGES {
+            let v = get(self);
+            if !v.is_finite() || v < lo || v > hi {
+                return Err(AnatomyError {
+                    parameter: name,
+                    value: v,
+                    expected: format!("a finite value in [{lo}, {hi}] mm"),
+                });
+            }
+        }
+        let rings = 4.0 * self.oo_ring_width_mm;
+        if self.face_top_mm < rings + 2.0 {
+            return Err(AnatomyError {
+                parameter: "faceTop",
+                value: self.face_top_mm,
+                expected: format!("at least 4 OO rings + 2 mm = {} mm", rings + 2.0),
+            });
+        }
+        if self.face_bottom_mm < rings + 2.0 {
+            return Err(AnatomyError {
+                parameter: "faceBottom",
+                value: self.face_bottom_mm,
+                expected: format!("at least 4 OO rings + 2 mm = {} mm", rings + 2.0),
+            });
+        }
+        if self.face_half_width_mm < 0.5 * self.mouth_width_mm + rings + 2.0 {
+            return Err(AnatomyError {
+                parameter: "faceHalfWidth",
+                value: self.face_half_width_mm,
+                expected: format!(
+                    "at least half the mouth width + 4 OO rings + 2 mm = {} mm",
+                    0.5 * self.mouth_width_mm + rings + 2.0
+                ),
+            });
+        }
+        // The arch must not bend the face patch past 90° at its lateral rim.
+        if self.face_half_width_mm > 0.5 * std::f64::consts::PI * self.arch_radius_mm {
+            return Err(AnatomyError {
+                parameter: "archRadius",
+                value: self.arch_radius_mm,
+                expected: format!(
+                    "at least 2·faceHalfWidth/π = {:.1} mm",
+                    2.0 * self.face_half_width_mm / std::f64::consts::PI
+                ),
+            });
+        }
+        Ok(())
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn defaults_are_valid() {
+        AnatomyParams::default().validate().unwrap();
+    }
+
+    #[test]
+    fn error_names_the_parameter() {
+        let a = AnatomyParams {
+            overjet_mm: -1.0,
+            ..Default::default()
+        };
+        assert_eq!(a.validate().unwrap_err().parameter, "overjet");
+        let a = AnatomyParams {
+            upper_lip_height_mm: f64::NAN,
+            ..Default::default()
+        };
+        assert_eq!(a.validate().unwrap_err().parameter, "upperLipHeight");
+    }
+}

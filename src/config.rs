@@ -1,0 +1,108 @@
+//! Solver settings and the full configuration of a simulation.
+
+use crate::anatomy::AnatomyParams;
+use crate::material::MaterialParams;
+use crate::scene::SceneSpec;
+
+/// How each backward-Euler step is solved.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IntegrationMode {
+    /// One linearised solve per step (the reference toolkit's scheme).
+    LinearlyImplicit,
+    /// Full Newton iterations with a backtracking line search to `SolverSettings::tolerance`.
+    FullNewton,
+}
+
+/// Mass matrix form.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum MassKind {
+    /// Row-sum lumped (diagonal) mass.
+    Lumped,
+    /// Consistent mass.
+    Consistent,
+}
+
+/// Time-integration and solver tunables.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SolverSettings {
+    /// Largest internal step in s.
+    pub step_size: f64,
+    /// Linearly implicit or full Newton.
+    pub mode: IntegrationMode,
+    /// Newton: relative residual tolerance (‖R‖ / ‖R₀‖) and relative increment tolerance.
+    pub tolerance: f64,
+    /// Newton: iteration limit per step before the step is rejected.
+    pub max_newton_iterations: usize,
+    /// Deepest halving of a rejected step (2^depth sub-steps).
+    pub max_substep_depth: usize,
+    /// Lumped or consistent mass.
+    pub mass: MassKind,
+}
+
+impl Default for SolverSettings {
+    fn default() -> Self {
+        Self {
+            step_size: 0.005,
+            mode: IntegrationMode::LinearlyImplicit,
+            tolerance: 1e-6,
+            max_newton_iterations: 25,
+            max_substep_depth: 8,
+            mass: MassKind::Lumped,
+        }
+    }
+}
+
+/// Mesh resolution levels of the procedural face.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, PartialOrd, Ord, Hash)]
+pub enum MeshLevel {
+    /// Fastest; about 6 mm elements.
+    Coarse = 0,
+    /// Comparable to the reference mesh in the lip region (about 4 mm, finer along the lips).
+    Default = 1,
+    /// About half the default edge length.
+    Fine = 2,
+    /// The accuracy study's reference.
+    Reference = 3,
+}
+
+impl MeshLevel {
+    /// From the integer used by the CLI and the FMU (`mesh.level`).
+    pub fn from_index(i: i64) -> Option<Self> {
+        match i {
+            0 => Some(Self::Coarse),
+            1 => Some(Self::Default),
+            2 => Some(Self::Fine),
+            3 => Some(Self::Reference),
+            _ => None,
+        }
+    }
+    /// All levels, coarse to fine.
+    pub const ALL: [MeshLevel; 4] = [Self::Coarse, Self::Default, Self::Fine, Self::Reference];
+}
+
+/// Everything needed to build a simulation.
+#[derive(Debug, Clone, PartialEq)]
+pub struct SimulationConfig {
+    /// Which bodies, muscles and contacts exist.
+    pub scene: SceneSpec,
+    /// Anatomy (mm).
+    pub anatomy: AnatomyParams,
+    /// Materials and damping.
+    pub materials: MaterialParams,
+    /// Solver tunables.
+    pub solver: SolverSettings,
+    /// Mesh resolution.
+    pub level: MeshLevel,
+}
+
+impl Default for SimulationConfig {
+    fn default() -> Self {
+        Self {
+            scene: SceneSpec::default(),
+            anatomy: AnatomyParams::default(),
+            materials: MaterialParams::default(),
+            solver: SolverSettings::default(),
+            level: MeshLevel::Default,
+        }
+    }
+}

@@ -1,0 +1,1 @@
+//! Contact: deformable surfaces against rigid surfaces and against each other.

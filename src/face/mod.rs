@@ -1,0 +1,1 @@
+//! The procedural face–lip model: mesh, sets, fibres, teeth.

@@ -1,0 +1,2 @@
+//! The nonlinear finite-element engine: hex8 Q1/P0 elements, sparse assembly, linear solves and
+//! implicit time integration.

@@ -1,0 +1,82 @@
+//! Hexahedral meshes: nodes, 8-node elements, named sets.
+//!
+//! Node order within an element follows VTK's hexahedron (cell type 12): nodes 0–3 go
+//! counter-clockwise around the bottom face (seen from outside along −ζ... i.e. the face at ζ = −1),
+//! nodes 4–7 likewise on the top face, node i+4 above node i. In the reference element node k sits
+//! at (ξ, η, ζ) = HEX_NODE_COORDS[k].
+
+use crate::Vec3;
+use std::collections::BTreeMap;
+
+/// Reference coordinates of the hexahedron's nodes.
+pub const HEX_NODE_COORDS: [[f64; 3]; 8] = [
+    [-1.0, -1.0, -1.0],
+    [1.0, -1.0, -1.0],
+    [1.0, 1.0, -1.0],
+    [-1.0, 1.0, -1.0],
+    [-1.0, -1.0, 1.0],
+    [1.0, -1.0, 1.0],
+    [1.0, 1.0, 1.0],
+    [-1.0, 1.0, 1.0],
+];
+
+/// A mesh of 8-node hexahedra. Positions in metres.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct HexMesh {
+    /// Reference (rest) node positions.
+    pub nodes: Vec<Vec3>,
+    /// Element connectivity (indices into `nodes`).
+    pub elements: Vec<[usize; 8]>,
+    /// Named element sets.
+    pub element_sets: BTreeMap<String, Vec<usize>>,
+    /// Named node sets.
+    pub node_sets: BTreeMap<String, Vec<usize>>,
+}
+
+impl HexMesh {
+    /// A structured box mesh of `n[0]×n[1]×n[2]` elements spanning `[0, size]` (metres).
+    pub fn structured_box(size: Vec3, n: [usize; 3]) -> HexMesh {
+        let idx = |i: usize, j: usize, k: usize| (k * (n[1] + 1) + j) * (n[0] + 1) + i;
+        let mut nodes = Vec::with_capacity((n[0] + 1) * (n[1] + 1) * (n[2] + 1));
+        for k in 0..=n[2] {
+            for j in 0..=n[1] {
+                for i in 0..=n[0] {
+                    nodes.push(Vec3::new(
+                        size.x * i as f64 / n[0] as f64,
+                        size.y * j as f64 / n[1] as f64,
+                        size.z * k as f64 / n[2] as f64,
+                    ));
+                }
+            }
+        }
+        let mut elements = Vec::with_capacity(n[0] * n[1] * n[2]);
+        for k in 0..n[2] {
+            for j in 0..n[1] {
+                for i in 0..n[0] {
+                    elements.push([
+                        idx(i, j, k),
+                        idx(i + 1, j, k),
+                        idx(i + 1, j + 1, k),
+                        idx(i, j + 1, k),
+                        idx(i, j, k + 1),
+                        idx(i + 1, j, k + 1),
+                        idx(i + 1, j + 1, k + 1),
+                        idx(i, j + 1, k + 1),
+                    ]);
+                }
+            }
+        }
+        HexMesh {
+            nodes,
+            elements,
+            ..Default::default()
+        }
+    }
+
+    /// Nodes whose reference position satisfies `pred`.
+    pub fn nodes_where(&self, pred: impl Fn(&Vec3) -> bool) -> Vec<usize> {
+        (0..self.nodes.len())
+            .filter(|&i| pred(&self.nodes[i]))
+            .collect()
+    }
+}
