@@ -1,0 +1,39 @@
+//! The interface through which contact (and any other nodal potential) adds forces and stiffness
+//! to the global system.
+//!
+//! Contributors work on *nodes* of the global node array. Rigid surfaces are represented by nodes
+//! that belong to no element and are constrained (fixed to the skull, or attached to the mandible
+//! as slave nodes): the engine maps what a contributor writes on them onto the unknowns that
+//! drive them, so contact against a moving jaw couples to the jaw with no special code.
+
+use crate::{Mat3, Vec3};
+
+/// Receives the gradient and Hessian of a contributor's potential.
+pub trait GradientSink {
+    /// Adds ∂E/∂x_node (N) for one node.
+    fn add_gradient(&mut self, node: usize, g: Vec3);
+    /// Adds the 3×3 block ∂²E/∂x_i∂x_j (N/m). Blocks with i == j are always accepted; blocks with
+    /// i ≠ j must belong to a pair declared in [`ForceContributor::coupling_pairs`], otherwise
+    /// they are dropped (and counted by the engine).
+    fn add_hessian(&mut self, i: usize, j: usize, h: &Mat3);
+}
+
+/// A potential E(x) on nodes (penalty contact, springs…) added to the internal energy.
+pub trait ForceContributor: Send {
+    /// Every node pair (i, j), i ≠ j, whose Hessian block this contributor may ever write. Called
+    /// once, when the sparsity pattern is built; both (i, j) and (j, i) are implied.
+    fn coupling_pairs(&self, out: &mut Vec<(usize, usize)>);
+    /// Adds ∂E/∂x and ∂²E/∂x² at the current node positions `x` (world, m); returns E (J).
+    fn add_contributions(&mut self, x: &[Vec3], sink: &mut dyn GradientSink) -> f64;
+    /// Called once when a time step (or a static load step) is accepted, with the accepted
+    /// positions: update multipliers, active sets, bounding-volume trees.
+    fn accept_step(&mut self, x: &[Vec3]);
+    /// Internal state that must be saved for rollback and FMU state (multipliers…).
+    fn state(&self) -> Vec<f64>;
+    /// Restores what [`ForceContributor::state`] returned.
+    fn set_state(&mut self, state: &[f64]);
+    /// Largest penetration (m, ≥ 0) at positions `x`.
+    fn max_penetration(&self, x: &[Vec3]) -> f64;
+    /// A short name for logs and counters.
+    fn name(&self) -> &str;
+}
