@@ -80,3 +80,122 @@ impl HexMesh {
             .collect()
     }
 }
+
+/// Writes an `UnstructuredGrid` `.vtu` (ASCII) of hexahedra (cell type 12) with optional
+/// per-point vectors and per-cell scalars, for ParaView.
+pub fn write_vtu(
+    path: &std::path::Path,
+    points: &[Vec3],
+    cells: &[[usize; 8]],
+    point_vectors: &[(&str, &[Vec3])],
+    cell_scalars: &[(&str, &[f64])],
+) -> std::io::Result<()> {
+    use quick_xml::Writer;
+    use quick_xml::events::{BytesText, Event};
+    let file = std::io::BufWriter::new(std::fs::File::create(path)?);
+    let mut w = Writer::new_with_indent(file, b' ', 1);
+    let text = |v: String| Event::Text(BytesText::new(&v).into_owned());
+    let vec_text = |v: &[Vec3]| {
+        v.iter()
+            .map(|p| format!("{} {} {}", p.x, p.y, p.z))
+            .collect::<Vec<_>>()
+            .join(" ")
+    };
+    let err = std::io::Error::other;
+    w.create_element("VTKFile")
+        .with_attributes([
+            ("type", "UnstructuredGrid"),
+            ("version", "0.1"),
+            ("byte_order", "LittleEndian"),
+        ])
+        .write_inner_content(|w| {
+            w.create_element("UnstructuredGrid")
+                .write_inner_content(|w| {
+                    let np = points.len().to_string();
+                    let nc = cells.len().to_string();
+                    w.create_element("Piece")
+                        .with_attributes([
+                            ("NumberOfPoints", np.as_str()),
+                            ("NumberOfCells", nc.as_str()),
+                        ])
+                        .write_inner_content(|w| {
+                            w.create_element("Points").write_inner_content(|w| {
+                                w.create_element("DataArray")
+                                    .with_attributes([
+                                        ("type", "Float64"),
+                                        ("NumberOfComponents", "3"),
+                                        ("format", "ascii"),
+                                    ])
+                                    .write_inner_content(|w| {
+                                        w.write_event(text(vec_text(points)))
+                                    })?;
+                                Ok(())
+                            })?;
+                            w.create_element("Cells").write_inner_content(|w| {
+                                let conn = cells
+                                    .iter()
+                                    .flatten()
+                                    .map(|i| i.to_string())
+                                    .collect::<Vec<_>>()
+                                    .join(" ");
+                                let offs = (1..=cells.len())
+                                    .map(|i| (8 * i).to_string())
+                                    .collect::<Vec<_>>()
+                                    .join(" ");
+                                let types = vec!["12"; cells.len()].join(" ");
+                                for (name, ty, data) in [
+                                    ("connectivity", "Int64", conn),
+                                    ("offsets", "Int64", offs),
+                                    ("types", "UInt8", types),
+                                ] {
+                                    w.create_element("DataArray")
+                                        .with_attributes([
+                                            ("type", ty),
+                                            ("Name", name),
+                                            ("format", "ascii"),
+                                        ])
+                                        .write_inner_content(|w| w.write_event(text(data)))?;
+                                }
+                                Ok(())
+                            })?;
+                            w.create_element("PointData").write_inner_content(|w| {
+                                for (name, data) in point_vectors {
+                                    w.create_element("DataArray")
+                                        .with_attributes([
+                                            ("type", "Float64"),
+                                            ("Name", *name),
+                                            ("NumberOfComponents", "3"),
+                                            ("format", "ascii"),
+                                        ])
+                                        .write_inner_content(|w| {
+                                            w.write_event(text(vec_text(data)))
+                                        })?;
+                                }
+                                Ok(())
+                            })?;
+                            w.create_element("CellData").write_inner_content(|w| {
+                                for (name, data) in cell_scalars {
+                                    let s = data
+                                        .iter()
+                                        .map(|v| v.to_string())
+                                        .collect::<Vec<_>>()
+                                        .join(" ");
+                                    w.create_element("DataArray")
+                                        .with_attributes([
+                                            ("type", "Float64"),
+                                            ("Name", *name),
+                                            ("format", "ascii"),
+                                        ])
+                                        .write_inner_content(|w| w.write_event(text(s)))?;
+                                }
+                                Ok(())
+                            })?;
+                            Ok(())
+                        })?;
+                    Ok(())
+                })?;
+            Ok(())
+        })
+        .map_err(err)?;
+    Ok(())
+}

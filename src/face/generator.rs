@@ -1,0 +1,681 @@
+//! The procedural face mesh.
+//!
+//! The face patch is built on a parametric grid (u, v, w): u is arc length along the dental arch
+//! (mm, 0 at the midline), v height (mm, 0 at the lip opening), w ∈ [0, 1] the fraction of the
+//! tissue thickness (0 deep, on bone and teeth; 1 superficial, the skin). The lip opening is a slit
+//! along v = 0 for |u| < mouth width/2 whose nodes are duplicated (upper- and lower-lip copies) and
+//! opened into a lens of height `rest_lip_gap_mm`. Columns beyond the mouth corners and rows above
+//! and below the slit are one OO ring width apart (subdivided per level), so that OO ring r is the
+//! band of elements at ring distance r from the slit: the rings run concentrically around the
+//! opening. Away from the rings the grid coarsens towards the rim.
+//!
+//! The grid is mapped to 3-D by wrapping it around the arch, a circle of radius
+//! `arch_radius_mm` in the transverse plane, with the labial face of the upper incisors at z = 0.
+//! The deep surface steps back by the overjet below the upper incisor edge (the lower incisors sit
+//! behind the upper ones); the skin surface follows the lip thicknesses.
+
+use super::fibres::fibre_directions;
+use super::quality::MeshReport;
+use crate::Vec3;
+use crate::anatomy::{AnatomyError, AnatomyParams};
+use crate::config::MeshLevel;
+use crate::mesh::HexMesh;
+use crate::scene::{Layer, LipHalf, OoSet};
+use std::collections::HashMap;
+
+/// Resolution of one mesh level.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LevelSpec {
+    /// Element length along the lips (mm).
+    pub lip_edge_mm: f64,
+    /// Elements across one OO ring.
+    pub per_ring: usize,
+    /// Elements through each of the three tissue layers.
+    pub per_layer: usize,
+    /// Target element size away from the lips (mm).
+    pub outer_edge_mm: f64,
+}
+
+impl LevelSpec {
+    /// The resolution of a named level.
+    pub fn of(level: MeshLevel) -> Self {
+        match level {
+            MeshLevel::Coarse => Self {
+                lip_edge_mm: 4.0,
+                per_ring: 1,
+                per_layer: 1,
+                outer_edge_mm: 8.0,
+            },
+            MeshLevel::Default => Self {
+                lip_edge_mm: 2.0,
+                per_ring: 1,
+                per_layer: 1,
+                outer_edge_mm: 5.0,
+            },
+            MeshLevel::Fine => Self {
+                lip_edge_mm: 1.3,
+                per_ring: 2,
+                per_layer: 2,
+                outer_edge_mm: 3.5,
+            },
+            MeshLevel::Reference => Self {
+                lip_edge_mm: 1.0,
+                per_ring: 3,
+                per_layer: 2,
+                outer_edge_mm: 2.5,
+            },
+        }
+    }
+}
+
+/// How a node is held.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum NodeRole {
+    /// Free tissue (lips, cheeks, interior).
+    Free,
+    /// Fixed to the skull or the maxilla (the upper rim, deep nodes under the nose).
+    Skull,
+    /// Attached to the mandible (deep chin nodes, the lower rim, the lower teeth).
+    Mandible,
+}
+
+/// A triangulated surface over node indices; outward normal by the right-hand rule.
+#[derive(Debug, Clone, Default, PartialEq)]
+pub struct Surface {
+    /// Triangles (node indices into the model's node array).
+    pub triangles: Vec<[usize; 3]>,
+}
+
+/// The face–lip model: mesh, sets, fibres, boundary conditions and teeth.
+#[derive(Debug, Clone)]
+pub struct FaceModel {
+    /// Mesh in metres. Nodes `0..face_nodes` belong to the face; the rest are the rigid teeth
+    /// surfaces' vertices (in no element).
+    pub mesh: HexMesh,
+    /// Number of face (tissue) nodes.
+    pub face_nodes: usize,
+    /// How each node is held (face and teeth nodes).
+    pub node_role: Vec<NodeRole>,
+    /// Tissue layer of each element.
+    pub element_layer: Vec<Layer>,
+    /// OO set of each element, if it is OO muscle.
+    pub element_oo: Vec<Option<OoSet>>,
+    /// Unit fibre direction (reference configuration) of each OO element; zero elsewhere.
+    pub fibre: Vec<Vec3>,
+    /// Upper teeth and gums (skull-fixed), facing forward.
+    pub upper_teeth: Surface,
+    /// Lower teeth and gums (on the mandible), facing forward.
+    pub lower_teeth: Surface,
+    /// Deep face nodes that are free and slide on the teeth.
+    pub deep_free_nodes: Vec<usize>,
+    /// Upper-lip margin nodes (the upper side of the opening, all depths).
+    pub upper_margin_nodes: Vec<usize>,
+    /// Lower-lip margin nodes.
+    pub lower_margin_nodes: Vec<usize>,
+    /// Upper-lip margin faces (facing down, into the opening).
+    pub upper_margin: Surface,
+    /// Lower-lip margin faces (facing up).
+    pub lower_margin: Surface,
+    /// Tributary area (m²) of each node on the surfaces above (0 elsewhere), for contact penalties.
+    pub node_area: Vec<f64>,
+    /// Skin and margin nodes of the upper lip (for protrusion).
+    pub upper_lip_nodes: Vec<usize>,
+    /// Skin and margin nodes of the lower lip.
+    pub lower_lip_nodes: Vec<usize>,
+    /// Exterior quads of the face (for the frontal projection).
+    pub boundary_quads: Vec<[usize; 4]>,
+    /// Upper and lower mid-incisor points (m).
+    pub incisor_points: (Vec3, Vec3),
+    /// Mesh statistics.
+    pub report: MeshReport,
+    /// Anatomy the model was built from.
+    pub anatomy: AnatomyParams,
+}
+
+fn smoothstep(x: f64, a: f64, b: f64) -> f64 {
+    let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
+    t * t * (3.0 - 2.0 * t)
+}
+
+/// Nodes from 0 to `end` (> 0): `n` uniform intervals.
+fn uniform(start: f64, end: f64, n: usize) -> Vec<f64> {
+    (1..=n)
+        .map(|i| start + (end - start) * i as f64 / n as f64)
+        .collect()
+}
+
+/// The positive half of a grid axis: 0, an inner uniform zone, the ring zone, the outer zone.
+fn half_axis(
+    inner: f64,
+    inner_n: usize,
+    ring_w: f64,
+    per_ring: usize,
+    outer: f64,
+    h_out: f64,
+) -> (Vec<f64>, usize) {
+    let mut v = vec![0.0];
+    if inner > 0.0 {
+        v.extend(uniform(0.0, inner, inner_n));
+    }
+    let ring_start = v.len() - 1;
+    v.extend(uniform(inner, inner + 4.0 * ring_w, 4 * per_ring));
+    let r_end = inner + 4.0 * ring_w;
+    let n_out = ((outer - r_end) / h_out).ceil().max(1.0) as usize;
+    v.extend(uniform(r_end, outer, n_out));
+    (v, ring_start)
+}
+
+/// The geometry map (u, v, w) [mm] → 3-D position [mm].
+struct Geometry {
+    a: AnatomyParams,
+}
+
+impl Geometry {
+    fn normal(&self, u: f64) -> Vec3 {
+        let t = u / self.a.arch_radius_mm;
+        Vec3::new(t.sin(), 0.0, t.cos())
+    }
+    fn arch(&self, u: f64, v: f64) -> Vec3 {
+        let r = self.a.arch_radius_mm;
+        let t = u / r;
+        Vec3::new(r * t.sin(), v, r * t.cos() - r)
+    }
+    /// Setback of the deep surface (the lower incisors behind the upper ones).
+    fn deep_offset(&self, v: f64) -> f64 {
+        let e = self.a.upper_incisor_edge_mm;
+        -self.a.overjet_mm * (1.0 - smoothstep(v, e - 3.0, e))
+    }
+    /// Distance from the arch to the skin along the normal.
+    fn skin_offset(&self, u: f64, v: f64) -> f64 {
+        let a = &self.a;
+        let u0 = 0.5 * a.mouth_width_mm;
+        let w = a.oo_ring_width_mm;
+        let lip_u = 1.0 - smoothstep(u.abs(), u0, u0 + 4.0 * w);
+        let lip_v = 1.0
+            - smoothstep(v, a.upper_lip_height_mm, a.upper_lip_height_mm + 5.0)
+            - (1.0 - smoothstep(v, -a.lower_lip_height_mm - 5.0, -a.lower_lip_height_mm));
+        let lip_front = a.lower_lip_thickness_mm - a.overjet_mm
+            + (a.upper_lip_thickness_mm - a.lower_lip_thickness_mm + a.overjet_mm)
+                * smoothstep(v, -3.0, 3.0);
+        let tissue_front = a.tissue_thickness_mm + self.deep_offset(v);
+        let l = lip_u * lip_v.max(0.0);
+        l * lip_front + (1.0 - l) * tissue_front
+    }
+    fn position(&self, u: f64, v: f64, w: f64) -> Vec3 {
+        let n = self.normal(u);
+        let deep = self.deep_offset(v);
+        let skin = self.skin_offset(u, v).max(deep + 2.0);
+        self.arch(u, v) + n * (deep + w * (skin - deep))
+    }
+}
+
+/// Builds the face model at a mesh level. Validates the anatomy first.
+pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel, AnatomyError> {
+    anatomy.validate()?;
+    let a = *anatomy;
+    let spec = LevelSpec::of(level);
+    let geo = Geometry { a };
+    let u0 = 0.5 * a.mouth_width_mm;
+    let rw = a.oo_ring_width_mm;
+    let gap = a.rest_lip_gap_mm;
+
+    // Grid axes.
+    let n_lip = (u0 / spec.lip_edge_mm).ceil().max(2.0) as usize;
+    let (u_pos, _) = half_axis(
+        u0,
+        n_lip,
+        rw,
+        spec.per_ring,
+        a.face_half_width_mm,
+        spec.outer_edge_mm,
+    );
+    let (v_up, _) = half_axis(0.0, 0, rw, spec.per_ring, a.face_top_mm, spec.outer_edge_mm);
+    let (v_dn, _) = half_axis(
+        0.0,
+        0,
+        rw,
+        spec.per_ring,
+        a.face_bottom_mm,
+        spec.outer_edge_mm,
+    );
+    let us: Vec<f64> = u_pos
+        .iter()
+        .rev()
+        .map(|u| -u)
+        .chain(u_pos.iter().skip(1).copied())
+        .collect();
+    let vs: Vec<f64> = v_dn
+        .iter()
+        .rev()
+        .map(|v| -v)
+        .chain(v_up.iter().skip(1).copied())
+        .collect();
+    let nw = 3 * spec.per_layer;
+    let ws: Vec<f64> = (0..=nw).map(|k| k as f64 / nw as f64).collect();
+    let (ni, nj, nk) = (us.len(), vs.len(), ws.len());
+    let j0 = v_dn.len() - 1; // row index of v = 0
+    // Slit columns: strictly inside the mouth corners.
+    let in_slit = |i: usize| us[i].abs() < u0 - 1e-9;
+
+    // Ring distance of an element (column i..i+1, row j..j+1) from the slit, in ring units.
+    let ring_of = |i: usize, j: usize| -> usize {
+        let uc = 0.5 * (us[i] + us[i + 1]);
+        let vc = 0.5 * (vs[j] + vs[j + 1]);
+        let dv = vc.abs() / rw;
+        let du = if uc.abs() > u0 {
+            (uc.abs() - u0) / rw
+        } else {
+            0.0
+        };
+        dv.max(du).floor() as usize + 1
+    };
+
+    // Nodes.
+    let lens = |u: f64| (1.0 - (u / u0).powi(2)).max(0.0).sqrt();
+    let decay = 2.0 * rw;
+    let mut nodes: Vec<Vec3> = Vec::with_capacity(ni * nj * nk + ni * nk);
+    let mut id = vec![usize::MAX; ni * nj * nk];
+    let mut id_lower = vec![usize::MAX; ni * nk];
+    let gidx = |i: usize, j: usize, k: usize| (k * nj + j) * ni + i;
+    let mut param: Vec<(f64, f64, f64)> = Vec::new(); // (u, v_grid, w) of each face node
+    let place = |u: f64,
+                 vg: f64,
+                 sign: f64,
+                 w: f64,
+                 nodes: &mut Vec<Vec3>,
+                 param: &mut Vec<(f64, f64, f64)>| {
+        let s = if vg != 0.0 { vg.signum() } else { sign };
+        let v = vg + s * 0.5 * gap * lens(u) * (1.0 - vg.abs() / decay).max(0.0);
+        nodes.push(geo.position(u, v, w) * 1e-3);
+        param.push((u, vg, w));
+        nodes.len() - 1
+    };
+    for k in 0..nk {
+        for j in 0..nj {
+            for i in 0..ni {
+                id[gidx(i, j, k)] = place(us[i], vs[j], 1.0, ws[k], &mut nodes, &mut param);
+                if j == j0 && in_slit(i) {
+                    id_lower[k * ni + i] = place(us[i], vs[j], -1.0, ws[k], &mut nodes, &mut param);
+                }
+            }
+        }
+    }
+    let face_nodes = nodes.len();
+
+    // Elements.
+    let mut elements = Vec::new();
+    let mut element_layer = Vec::new();
+    let mut element_oo = Vec::new();
+    let mut element_param = Vec::new();
+    let node_at = |i: usize, j: usize, k: usize, lower_side: bool| {
+        if lower_side && j == j0 && in_slit(i) {
+            id_lower[k * ni + i]
+        } else {
+            id[gidx(i, j, k)]
+        }
+    };
+    for k in 0..nk - 1 {
+        let layer = Layer::ALL[k / spec.per_layer];
+        for j in 0..nj - 1 {
+            let lower_side = j < j0; // element below the slit
+            for i in 0..ni - 1 {
+                let n = |ii, jj, kk| node_at(ii, jj, kk, lower_side);
+                elements.push([
+                    n(i, j, k),
+                    n(i + 1, j, k),
+                    n(i + 1, j + 1, k),
+                    n(i, j + 1, k),
+                    n(i, j, k + 1),
+                    n(i + 1, j, k + 1),
+                    n(i + 1, j + 1, k + 1),
+                    n(i, j + 1, k + 1),
+                ]);
+                element_layer.push(layer);
+                let ring = ring_of(i, j);
+                let half = if lower_side {
+                    LipHalf::Lower
+                } else {
+                    LipHalf::Upper
+                };
+                element_oo.push((ring <= 4).then_some(OoSet {
+                    half,
+                    layer,
+                    ring: ring as u8,
+                }));
+                element_param.push((
+                    0.5 * (us[i] + us[i + 1]),
+                    0.5 * (vs[j] + vs[j + 1]),
+                    0.5 * (ws[k] + ws[k + 1]),
+                ));
+            }
+        }
+    }
+
+    // Boundary conditions.
+    let mut node_role = vec![NodeRole::Free; face_nodes];
+    let umax = a.face_half_width_mm;
+    for (n, &(u, vg, w)) in param.iter().enumerate() {
+        let rim = (u.abs() - umax).abs() < 1e-9
+            || (vg - a.face_top_mm).abs() < 1e-9
+            || (vg + a.face_bottom_mm).abs() < 1e-9;
+        let below = vg < 0.0 || (vg == 0.0 && u.abs() < u0 && nodes[n].y < 0.0);
+        if rim {
+            node_role[n] = if below {
+                NodeRole::Mandible
+            } else {
+                NodeRole::Skull
+            };
+        } else if w == 0.0 {
+            if vg > a.upper_lip_height_mm {
+                node_role[n] = NodeRole::Skull;
+            } else if vg < -a.lower_lip_height_mm {
+                node_role[n] = NodeRole::Mandible;
+            }
+        }
+    }
+    let deep_free_nodes: Vec<usize> = (0..face_nodes)
+        .filter(|&n| param[n].2 == 0.0 && node_role[n] == NodeRole::Free)
+        .collect();
+
+    // Margins: the slit rows, upper and lower copies.
+    let mut upper_margin_nodes = Vec::new();
+    let mut lower_margin_nodes = Vec::new();
+    for k in 0..nk {
+        for i in 0..ni {
+            if in_slit(i) {
+                upper_margin_nodes.push(id[gidx(i, j0, k)]);
+                lower_margin_nodes.push(id_lower[k * ni + i]);
+            }
+        }
+    }
+    // Margin quads (columns touching the slit): upper faces face down (−v), lower faces face up.
+    let mut upper_margin = Surface::default();
+    let mut lower_margin = Surface::default();
+    for k in 0..nk - 1 {
+        for i in 0..ni - 1 {
+            if !(in_slit(i) || in_slit(i + 1)) {
+                continue;
+            }
+            let (a0, a1, a2, a3) = (
+                node_at(i, j0, k, false),
+                node_at(i + 1, j0, k, false),
+                node_at(i + 1, j0, k + 1, false),
+                node_at(i, j0, k + 1, false),
+            );
+            // Normal of (a0, a1, a2) is ξ × ζ = −η: down. Good for the upper lip.
+            upper_margin.triangles.push([a0, a1, a2]);
+            upper_margin.triangles.push([a0, a2, a3]);
+            let (b0, b1, b2, b3) = (
+                node_at(i, j0, k, true),
+                node_at(i + 1, j0, k, true),
+                node_at(i + 1, j0, k + 1, true),
+                node_at(i, j0, k + 1, true),
+            );
+            lower_margin.triangles.push([b0, b2, b1]);
+            lower_margin.triangles.push([b0, b3, b2]);
+        }
+    }
+
+    // Exterior quads: faces used once.
+    let mut face_count: HashMap<[usize; 4], ([usize; 4], u32)> = HashMap::new();
+    const FACES: [[usize; 4]; 6] = [
+        [0, 3, 2, 1],
+        [4, 5, 6, 7],
+        [0, 1, 5, 4],
+        [2, 3, 7, 6],
+        [0, 4, 7, 3],
+        [1, 2, 6, 5],
+    ];
+    for e in &elements {
+        for f in FACES {
+            let q = [e[f[0]], e[f[1]], e[f[2]], e[f[3]]];
+            let mut key = q;
+            key.sort_unstable();
+            face_count.entry(key).or_insert((q, 0)).1 += 1;
+        }
+    }
+    let mut boundary_quads: Vec<[usize; 4]> = face_count
+        .into_values()
+        .filter(|&(_, c)| c == 1)
+        .map(|(q, _)| q)
+        .collect();
+    boundary_quads.sort_unstable();
+
+    // Lip surface nodes for protrusion: skin and margin nodes within the lips.
+    let in_lip_u = |u: f64| u.abs() <= u0 + 4.0 * rw;
+    let mut upper_lip_nodes = Vec::new();
+    let mut lower_lip_nodes = Vec::new();
+    let mut is_lower_copy = vec![false; face_nodes];
+    for &n in &lower_margin_nodes {
+        is_lower_copy[n] = true;
+    }
+    for (n, &(u, vg, w)) in param.iter().enumerate() {
+        let margin = vg == 0.0 && u.abs() < u0;
+        if !(w == 1.0 || margin) || !in_lip_u(u) {
+            continue;
+        }
+        let upper = vg > 0.0 || (margin && !is_lower_copy[n]);
+        let lower = vg < 0.0 || (margin && is_lower_copy[n]);
+        if upper && vg <= a.upper_lip_height_mm {
+            upper_lip_nodes.push(n);
+        } else if lower && vg >= -a.lower_lip_height_mm {
+            lower_lip_nodes.push(n);
+        }
+    }
+
+    // Teeth: rigid sheets on the deep surface, finer than the face mesh, split at the upper
+    // incisor edge with 1 mm of overlap.
+    let e = a.upper_incisor_edge_mm;
+    let teeth_sheet =
+        |v_lo: f64, v_hi: f64, nodes: &mut Vec<Vec3>| -> (Surface, std::ops::Range<usize>) {
+            let nu = (2.0 * umax / 2.0).ceil() as usize;
+            let nv = ((v_hi - v_lo) / 1.0).ceil() as usize;
+            let start = nodes.len();
+            for jv in 0..=nv {
+                for iu in 0..=nu {
+                    let u = -umax + 2.0 * umax * iu as f64 / nu as f64;
+                    let v = v_lo + (v_hi - v_lo) * jv as f64 / nv as f64;
+                    nodes.push(geo.position(u, v, 0.0) * 1e-3);
+                }
+            }
+            let at = |iu: usize, jv: usize| start + jv * (nu + 1) + iu;
+            let mut s = Surface::default();
+            for jv in 0..nv {
+                for iu in 0..nu {
+                    // Outward normal ξ × η = +z (forward), towards the lips.
+                    s.triangles
+                        .push([at(iu, jv), at(iu + 1, jv), at(iu + 1, jv + 1)]);
+                    s.triangles
+                        .push([at(iu, jv), at(iu + 1, jv + 1), at(iu, jv + 1)]);
+                }
+            }
+            (s, start..nodes.len())
+        };
+    let (upper_teeth, up_range) = teeth_sheet(e - 1.0, a.face_top_mm, &mut nodes);
+    let (lower_teeth, lo_range) = teeth_sheet(-a.face_bottom_mm, e + 1.0, &mut nodes);
+    node_role.extend(up_range.map(|_| NodeRole::Skull));
+    node_role.extend(lo_range.map(|_| NodeRole::Mandible));
+
+    // Tributary areas on contact surfaces.
+    let mut node_area = vec![0.0; nodes.len()];
+    for s in [&upper_margin, &lower_margin, &upper_teeth, &lower_teeth] {
+        for t in &s.triangles {
+            let ar = 0.5
+                * (nodes[t[1]] - nodes[t[0]])
+                    .cross(&(nodes[t[2]] - nodes[t[0]]))
+                    .norm();
+            for &n in t {
+                node_area[n] += ar / 3.0;
+            }
+        }
+    }
+    for q in &boundary_quads {
+        if q.iter().all(|&n| param[n].2 == 0.0) {
+            let ar = 0.5
+                * (nodes[q[2]] - nodes[q[0]])
+                    .cross(&(nodes[q[3]] - nodes[q[1]]))
+                    .norm();
+            for &n in q {
+                node_area[n] += ar / 4.0;
+            }
+        }
+    }
+
+    let mesh = HexMesh {
+        nodes,
+        elements,
+        ..Default::default()
+    };
+    let report = MeshReport::of(&mesh, face_nodes);
+    let fibre = fibre_directions(&a, &element_oo, &element_param, |u, v, w| {
+        geo.position(u, v, w)
+    });
+    let upper_incisor = Vec3::new(0.0, e, 0.0) * 1e-3;
+    let lower_incisor = Vec3::new(0.0, e + a.overbite_mm, -a.overjet_mm) * 1e-3;
+    let mut model = FaceModel {
+        mesh,
+        face_nodes,
+        node_role,
+        element_layer,
+        element_oo,
+        fibre,
+        upper_teeth,
+        lower_teeth,
+        deep_free_nodes,
+        upper_margin_nodes,
+        lower_margin_nodes,
+        upper_margin,
+        lower_margin,
+        node_area,
+        upper_lip_nodes,
+        lower_lip_nodes,
+        boundary_quads,
+        incisor_points: (upper_incisor, lower_incisor),
+        report,
+        anatomy: a,
+    };
+    model.name_sets();
+    Ok(model)
+}
+
+impl FaceModel {
+    /// Element sets by the paper's names: `upper.S1` … and node sets `skull`, `mandible`,
+    /// `deep_free`, `upper_lip`, `lower_lip`.
+    fn name_sets(&mut self) {
+        for (e, s) in self.element_oo.iter().enumerate() {
+            if let Some(s) = s {
+                self.mesh
+                    .element_sets
+                    .entry(s.to_string())
+                    .or_default()
+                    .push(e);
+            }
+        }
+        let role = |r: NodeRole| -> Vec<usize> {
+            (0..self.face_nodes)
+                .filter(|&n| self.node_role[n] == r)
+                .collect()
+        };
+        let skull = role(NodeRole::Skull);
+        let mandible = role(NodeRole::Mandible);
+        self.mesh.node_sets.insert("skull".into(), skull);
+        self.mesh.node_sets.insert("mandible".into(), mandible);
+        self.mesh
+            .node_sets
+            .insert("deep_free".into(), self.deep_free_nodes.clone());
+        self.mesh
+            .node_sets
+            .insert("upper_lip".into(), self.upper_lip_nodes.clone());
+        self.mesh
+            .node_sets
+            .insert("lower_lip".into(), self.lower_lip_nodes.clone());
+    }
+
+    /// Elements of a union of OO sets.
+    pub fn elements_of(&self, sets: &[OoSet]) -> Vec<usize> {
+        (0..self.element_oo.len())
+            .filter(|&e| self.element_oo[e].is_some_and(|s| sets.contains(&s)))
+            .collect()
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use crate::scene::OoSet;
+
+    #[test]
+    fn every_level_is_valid_and_reported() {
+        for level in MeshLevel::ALL {
+            let f = build_face(&AnatomyParams::default(), level).unwrap();
+            let r = f.report;
+            eprintln!(
+                "{level:?}: {} elements, {} nodes, min scaled Jacobian {:.3}, median edge {:.2} mm",
+                r.elements, r.nodes, r.min_scaled_jacobian, r.median_edge_mm
+            );
+            assert!(r.min_scaled_jacobian > 0.2, "{level:?} has a poor element");
+            // Every OO set is non-empty; rings are disjoint by construction.
+            for s in OoSet::all() {
+                assert!(!f.elements_of(&[s]).is_empty(), "{level:?}: {s} is empty");
+            }
+            assert!(
+                f.fibre
+                    .iter()
+                    .zip(&f.element_oo)
+                    .all(|(a, s)| s.is_none() || (a.norm() - 1.0).abs() < 1e-9)
+            );
+            assert!(!f.deep_free_nodes.is_empty());
+            assert_eq!(f.upper_margin_nodes.len(), f.lower_margin_nodes.len());
+        }
+    }
+
+    #[test]
+    fn default_level_loop_resembles_the_reference() {
+        let f = build_face(&AnatomyParams::default(), MeshLevel::Default).unwrap();
+        let up = f
+            .elements_of(&[OoSet {
+                half: LipHalf::Upper,
+                layer: Layer::Superficial,
+                ring: 1,
+            }])
+            .len();
+        let lo = f
+            .elements_of(&[OoSet {
+                half: LipHalf::Lower,
+                layer: Layer::Superficial,
+                ring: 1,
+            }])
+            .len();
+        eprintln!("ring-1 superficial loop: {up} upper + {lo} lower elements");
+        assert!((20..=40).contains(&up) && (20..=40).contains(&lo));
+    }
+
+    #[test]
+    fn the_lips_are_apart_at_rest_and_rest_on_the_teeth() {
+        let a = AnatomyParams::default();
+        let f = build_face(&a, MeshLevel::Default).unwrap();
+        // Midline margin gap equals the rest gap.
+        let mid_gap = f
+            .upper_margin_nodes
+            .iter()
+            .zip(&f.lower_margin_nodes)
+            .map(|(&u, &l)| f.mesh.nodes[u].y - f.mesh.nodes[l].y)
+            .fold(0.0, f64::max);
+        assert!(
+            (mid_gap * 1e3 - a.rest_lip_gap_mm).abs() < 1e-6,
+            "gap {mid_gap}"
+        );
+    }
+
+    #[test]
+    fn bad_anatomy_is_refused_by_name() {
+        let a = AnatomyParams {
+            oo_ring_width_mm: 100.0,
+            ..Default::default()
+        };
+        assert_eq!(
+            build_face(&a, MeshLevel::Coarse).unwrap_err().parameter,
+            "ooRingWidth"
+        );
+    }
+}
