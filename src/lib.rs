@@ -28,6 +28,7 @@ pub mod mesh;
 pub mod metrics;
 pub mod paper;
 pub mod rigid;
+pub mod runner;
 pub mod scene;
 pub mod simulation;
 

@@ -1,5 +1,167 @@
-//! The `lipjaw` command line.
-fn main() {
-    eprintln!("lipjaw: commands are being built (bench-cube, reproduce, run)");
-    std::process::exit(2);
+//! The `lipjaw` command line: reproduce the paper's experiments, run one case, report meshes,
+//! run the benchmark cube.
+
+use lipjaw::config::{MeshLevel, SimulationConfig};
+use lipjaw::paper::{METRICS, reference_values};
+use lipjaw::runner::{COMMUNICATION_STEP, CaseResult, run_case};
+use lipjaw::scene::experiment;
+use std::process::ExitCode;
+
+const USAGE: &str = "usage:
+  lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--json]
+  lipjaw run --experiment N --case NAME [--level L] [--vtu DIR] [--json]
+  lipjaw mesh [--level L]
+  lipjaw bench-cube --case P|M --n 4|8 [--json]";
+
+fn flag<'a>(args: &'a [String], name: &str) -> Option<&'a str> {
+    args.iter()
+        .position(|a| a == name)
+        .and_then(|i| args.get(i + 1))
+        .map(|s| s.as_str())
+}
+
+fn level_of(args: &[String]) -> Result<MeshLevel, String> {
+    match flag(args, "--level") {
+        None => Ok(MeshLevel::Default),
+        Some(s) => s
+            .parse::<i64>()
+            .ok()
+            .and_then(MeshLevel::from_index)
+            .ok_or_else(|| {
+                format!("unknown mesh level {s:?} (0 coarse, 1 default, 2 fine, 3 reference)")
+            }),
+    }
+}
+
+fn values(m: &lipjaw::metrics::LipMetrics) -> [f64; 5] {
+    [
+        m.upper_protrusion_mm,
+        m.lower_protrusion_mm,
+        m.opening_width_mm,
+        m.opening_height_mm,
+        m.opening_area_mm2,
+    ]
+}
+
+fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
+    let v = values(&r.metrics);
+    let mut o = serde_json::json!({ "name": r.name });
+    match n {
+        1 => {
+            o["layer"] = r.name[0..1].into();
+            o["ring"] = r.name[1..].parse::<u64>().unwrap_or(0).into();
+        }
+        2 => {
+            let (u, l) = r.name[1..].split_once('L').unwrap_or(("0", "0"));
+            o["upper_ring"] = u.parse::<u64>().unwrap_or(0).into();
+            o["lower_ring"] = l.parse::<u64>().unwrap_or(0).into();
+        }
+        _ => {
+            o["jaw_opening"] = r.metrics.jaw_opening_mm.into();
+        }
+    }
+    for (k, m) in METRICS.iter().enumerate() {
+        o[*m] = v[k].into();
+    }
+    o["closed"] = r.metrics.closed.into();
+    o["wall_s"] = r.wall_s.into();
+    o["newton_iterations"] = r.newton_iterations.into();
+    o["substeps"] = r.substeps.into();
+    o["max_volume_change"] = r.max_volume_change.into();
+    o["max_penetration_mm"] = r.max_penetration_mm.into();
+    o
+}
+
+fn reproduce(args: &[String]) -> Result<(), String> {
+    let n: u32 = flag(args, "--experiment")
+        .and_then(|s| s.parse().ok())
+        .ok_or("--experiment 1|2|3 is required")?;
+    let cases = experiment(n).ok_or_else(|| format!("no experiment {n}"))?;
+    let level = level_of(args)?;
+    let json = args.iter().any(|a| a == "--json");
+    let base = SimulationConfig {
+        level,
+        ..Default::default()
+    };
+    let mut results = Vec::new();
+    for c in &cases {
+        if !json {
+            eprintln!("running {} …", c.name);
+        }
+        let r =
+            run_case(&base, c, COMMUNICATION_STEP).map_err(|e| format!("case {}: {e}", c.name))?;
+        results.push(r);
+    }
+    if json {
+        let out = serde_json::json!({
+            "experiment": n,
+            "level": level as i64,
+            "cases": results.iter().map(|r| case_json(n, r)).collect::<Vec<_>>(),
+        });
+        println!("{out}");
+        return Ok(());
+    }
+    println!("Experiment {n}, mesh level {level:?}: ours | paper | error (ours − paper)");
+    print!("{:<6}", "case");
+    for m in METRICS {
+        print!(" | {m:>20}");
+    }
+    if n == 3 {
+        print!(" | {:>8}", "jaw mm");
+    }
+    println!(" | {:>7}", "wall s");
+    let mut sq = [0.0; 5];
+    for r in &results {
+        let ours = values(&r.metrics);
+        let paper = reference_values(n, &r.name).unwrap_or([f64::NAN; 5]);
+        print!("{:<6}", r.name);
+        for k in 0..5 {
+            let e = ours[k] - paper[k];
+            sq[k] += e * e;
+            print!(" | {:>6.1} {:>6.1} {:>+6.1}", ours[k], paper[k], e);
+        }
+        if n == 3 {
+            print!(" | {:>8.1}", r.metrics.jaw_opening_mm);
+        }
+        println!(" | {:>7.2}", r.wall_s);
+    }
+    print!("{:<6}", "RMS");
+    for s in sq {
+        print!(" | {:>20.2}", (s / results.len() as f64).sqrt());
+    }
+    println!();
+    Ok(())
+}
+
+fn mesh(args: &[String]) -> Result<(), String> {
+    let levels = match flag(args, "--level") {
+        Some(_) => vec![level_of(args)?],
+        None => MeshLevel::ALL.to_vec(),
+    };
+    println!("level | elements | nodes | min scaled Jacobian | median edge (mm)");
+    for l in levels {
+        let f = lipjaw::face::build_face(&Default::default(), l).map_err(|e| e.to_string())?;
+        let r = f.report;
+        println!(
+            "{l:?} | {} | {} | {:.3} | {:.2}",
+            r.elements, r.nodes, r.min_scaled_jacobian, r.median_edge_mm
+        );
+    }
+    Ok(())
+}
+
+fn main() -> ExitCode {
+    let args: Vec<String> = std::env::args().collect();
+    let res = match args.get(1).map(|s| s.as_str()) {
+        Some("reproduce") => reproduce(&args[2..]),
+        Some("mesh") => mesh(&args[2..]),
+        _ => Err(USAGE.to_string()),
+    };
+    match res {
+        Ok(()) => ExitCode::SUCCESS,
+        Err(e) => {
+            eprintln!("lipjaw: {e}");
+            ExitCode::from(2)
+        }
+    }
 }

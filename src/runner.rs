@@ -1,0 +1,103 @@
+//! Runs experiment cases the way an FMI importer drives the FMU: at every communication point the
+//! activations are set to the profile's value at that time, then the simulation advances by one
+//! communication step. The FMU and this runner share [`crate::simulation::Simulation`], so their
+//! results are identical for the same scene and inputs.
+
+use crate::config::SimulationConfig;
+use crate::metrics::LipMetrics;
+use crate::scene::Case;
+use crate::simulation::{ConfigError, Simulation, StepFailure};
+use std::time::Instant;
+
+/// The default communication step (s), the FMU's DefaultExperiment step.
+pub const COMMUNICATION_STEP: f64 = 0.005;
+
+/// What one run produced.
+#[derive(Debug, Clone)]
+pub struct CaseResult {
+    /// The case's name.
+    pub name: String,
+    /// Metrics at the end of the run.
+    pub metrics: LipMetrics,
+    /// Wall time of the run (s), building included.
+    pub wall_s: f64,
+    /// Newton iterations over the run.
+    pub newton_iterations: usize,
+    /// Sub-steps (rejected and halved steps) over the run.
+    pub substeps: usize,
+    /// Largest |J − 1| seen at communication points.
+    pub max_volume_change: f64,
+    /// Largest contact penetration seen at communication points (mm).
+    pub max_penetration_mm: f64,
+    /// Metrics at every communication point (time s, metrics).
+    pub history: Vec<(f64, LipMetrics)>,
+}
+
+/// Why a run stopped.
+#[derive(Debug, Clone)]
+pub enum RunError {
+    /// The configuration was refused.
+    Config(ConfigError),
+    /// A step could not be completed.
+    Step(StepFailure),
+}
+
+impl std::fmt::Display for RunError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            RunError::Config(e) => e.fmt(f),
+            RunError::Step(e) => e.fmt(f),
+        }
+    }
+}
+impl std::error::Error for RunError {}
+
+/// Applies the case's activations at time `t`.
+pub fn apply_inputs(sim: &mut Simulation, case: &Case, t: f64) {
+    let a = case.oo_profile.at(t);
+    for &s in &case.oo_sets {
+        sim.set_oo_activation(s, a);
+    }
+    for (m, p) in &case.jaw_muscles {
+        sim.set_jaw_activation(*m, p.at(t));
+    }
+}
+
+/// Runs one case with the base configuration `base` (its scene is replaced by the case's).
+pub fn run_case(
+    base: &SimulationConfig,
+    case: &Case,
+    comm_step: f64,
+) -> Result<CaseResult, RunError> {
+    let t0 = Instant::now();
+    let cfg = SimulationConfig {
+        scene: case.scene,
+        ..base.clone()
+    };
+    let mut sim = Simulation::new(cfg).map_err(RunError::Config)?;
+    let n = (case.duration / comm_step).round() as usize;
+    let mut res = CaseResult {
+        name: case.name.clone(),
+        metrics: sim.metrics(),
+        wall_s: 0.0,
+        newton_iterations: 0,
+        substeps: 0,
+        max_volume_change: 0.0,
+        max_penetration_mm: 0.0,
+        history: vec![(0.0, sim.metrics())],
+    };
+    for k in 0..n {
+        let t = k as f64 * comm_step;
+        apply_inputs(&mut sim, case, t);
+        let st = sim.advance(comm_step).map_err(RunError::Step)?;
+        res.newton_iterations += st.newton_iterations;
+        res.substeps += st.substeps;
+        res.max_volume_change = res.max_volume_change.max(st.max_volume_change);
+        res.max_penetration_mm = res.max_penetration_mm.max(st.max_penetration_mm);
+        res.history
+            .push(((k + 1) as f64 * comm_step, sim.metrics()));
+    }
+    res.metrics = sim.metrics();
+    res.wall_s = t0.elapsed().as_secs_f64();
+    Ok(res)
+}
