@@ -1,0 +1,456 @@
+//! The sagittal-plane mandible: generalised coordinates q = (s, θ).
+//!
+//! - s (m): the condyle's forward travel along the [`EminencePath`]; the condyle centre is at
+//!   C(s) = C₀ + (0, y(s), s), on the path exactly by construction.
+//! - θ (rad): pitch about the lateral (x) axis through the condyle, positive opening (chin down).
+//!
+//! A body-fixed point with rest position X maps to x(q) = C(s) + R(θ)(X − C₀), with R the rotation
+//! about +x: (y, z) ↦ (y cos θ − z sin θ, y sin θ + z cos θ). The x coordinate of every point is
+//! unchanged, so points off the midline (face nodes, teeth) map correctly in 3-D.
+//!
+//! Generalised mass (kinetic energy ½ m |ċ|² + ½ I θ̇², c the centre of mass):
+//! M(q) = m J_cᵀ J_c + diag(0, I), with J_c = ∂c/∂q.
+//!
+//! Applied generalised force Q (all with analytic ∂Q/∂q and ∂Q/∂q̇):
+//! - gravity m g⃗ · J_c, g⃗ = (0, −g, 0);
+//! - the quadratic-velocity (Coriolis/centrifugal) force of the body's own inertia,
+//!   −m J_cᵀ Σ_bc (∂²c/∂q_b∂q_c) q̇_b q̇_c, which the trait's balance M q̈ = Q + Q_face has no
+//!   other slot for (M depends on s through the path slope and on θ through the lever arm);
+//! - light frame damping: −d_t ċ at the centre of mass and −d_r θ̇;
+//! - the bite stop: a one-sided smooth penalty on the upward penetration of the lower occlusal
+//!   stop point (first molar) above its occlusion height;
+//! - joint limits: one-sided penalties keeping s in [0, L] and, optionally, θ ≤ θ_max;
+//! - the nine bilateral line muscles (see [`crate::jaw::muscle`]).
+
+use super::muscle::{ATTACHMENTS, HillParams, LineMuscle, smooth_ramp};
+use super::path::EminencePath;
+use crate::Vec3;
+use crate::anatomy::AnatomyParams;
+use crate::rigid::RigidBodyDofs;
+use crate::scene::JawMuscle;
+use nalgebra::{Isometry3, Translation3, UnitQuaternion};
+
+/// Index of s in q.
+pub const DOF_S: usize = 0;
+/// Index of θ in q.
+pub const DOF_THETA: usize = 1;
+
+/// Mandible parameters (SI unless the name says mm).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JawParams {
+    /// Mass (kg). MODEL.md: 0.2.
+    pub mass_kg: f64,
+    /// Moment of inertia about the lateral axis through the centre of mass (kg·m²).
+    ///
+    /// Estimate: the sagittal projection of the mandible as an L of two slender bars, the ramus
+    /// (condyle to gonion, 57 mm, 30 % of the mass) and the body (gonion to symphysis, 78 mm,
+    /// 70 %), each 25–30 mm high. Own inertias m L²/12 + m h²/12 plus the parallel-axis terms about
+    /// the L's centre of mass give ≈ 2.0·10⁻⁴ kg·m² (radius of gyration ≈ 32 mm). Lateral extent
+    /// does not contribute to the pitch inertia.
+    pub inertia_kgm2: f64,
+    /// Gravitational acceleration along −y (m/s²); 0 disables gravity.
+    pub gravity_m_s2: f64,
+    /// Condyle centre behind the lower incisor tip (mm). MODEL.md: 90.
+    pub condyle_behind_mm: f64,
+    /// Condyle centre above the lower incisor tip (mm). MODEL.md: 40.
+    pub condyle_above_mm: f64,
+    /// Position of the centre of mass on the segment from the lower incisor tip (0) to the
+    /// condyle (1). MODEL.md: roughly midway.
+    pub com_fraction: f64,
+    /// The condyle's path.
+    pub path: EminencePath,
+    /// Translational frame damping rate α_t (1/s): d_t = m α_t on the centre-of-mass velocity.
+    pub frame_damping_per_s: f64,
+    /// Rotational frame damping rate α_r (1/s): d_r = I α_r on θ̇.
+    pub rotary_damping_per_s: f64,
+    /// Whether the bite stop acts.
+    pub bite_stop: bool,
+    /// Bite-stop penalty stiffness (N/m), of the order of the periodontal ligament's.
+    pub bite_stiffness_n_per_m: f64,
+    /// Penetration over which the bite-stop force blends in smoothly (m).
+    pub bite_onset_m: f64,
+    /// Lower occlusal stop point relative to the lower incisor tip (mm): the first molar cusp.
+    pub bite_point_mm: [f64; 3],
+    /// Whether the joint limits on s act.
+    pub path_limits: bool,
+    /// Stiffness of the s limits (N/m).
+    pub path_limit_stiffness_n_per_m: f64,
+    /// Overshoot over which the s-limit force blends in (m).
+    pub path_limit_onset_m: f64,
+    /// Largest pitch θ_max (rad) before the capsule/ligament stop engages; `None` disables it.
+    pub max_rotation_rad: Option<f64>,
+    /// Stiffness of the rotation stop (N·m/rad).
+    pub rotation_limit_stiffness: f64,
+    /// Overshoot over which the rotation stop blends in (rad).
+    pub rotation_limit_onset_rad: f64,
+    /// Whether the nine jaw muscles exist.
+    pub muscles: bool,
+    /// Hill-model constants.
+    pub hill: HillParams,
+}
+
+impl Default for JawParams {
+    fn default() -> Self {
+        Self {
+            mass_kg: 0.2,
+            inertia_kgm2: 2.0e-4,
+            gravity_m_s2: 9.81,
+            condyle_behind_mm: 90.0,
+            condyle_above_mm: 40.0,
+            com_fraction: 0.5,
+            path: EminencePath::default(),
+            frame_damping_per_s: 2.0,
+            rotary_damping_per_s: 2.0,
+            bite_stop: true,
+            bite_stiffness_n_per_m: 5.0e6,
+            bite_onset_m: 2.0e-5,
+            bite_point_mm: [0.0, -3.0, -35.0],
+            path_limits: true,
+            path_limit_stiffness_n_per_m: 1.0e6,
+            path_limit_onset_m: 1.0e-4,
+            max_rotation_rad: Some(0.6),
+            rotation_limit_stiffness: 50.0,
+            rotation_limit_onset_rad: 0.01,
+            muscles: true,
+            hill: HillParams::default(),
+        }
+    }
+}
+
+/// Kinematics of one body-fixed point: position, ∂x/∂q, ∂²x/∂q² and ∂³x/∂q³ (only the
+/// non-zero pure third derivatives ∂³/∂s³ and ∂³/∂θ³ exist).
+#[derive(Debug, Clone, Copy)]
+struct PointKin {
+    x: Vec3,
+    j: [Vec3; 2],
+    h: [[Vec3; 2]; 2],
+    t_sss: Vec3,
+    t_ttt: Vec3,
+}
+
+/// The rigid mandible with its muscles and stops.
+#[derive(Debug, Clone)]
+pub struct Mandible {
+    params: JawParams,
+    condyle_rest: Vec3,
+    com_rest: Vec3,
+    upper_incisor: Vec3,
+    lower_incisor_rest: Vec3,
+    bite_point_rest: Vec3,
+    muscles: Vec<LineMuscle>,
+    activation: [f64; 9],
+}
+
+#[inline]
+fn rot(c: f64, s: f64, d: &Vec3) -> Vec3 {
+    Vec3::new(d.x, c * d.y - s * d.z, s * d.y + c * d.z)
+}
+#[inline]
+fn drot(c: f64, s: f64, d: &Vec3) -> Vec3 {
+    Vec3::new(0.0, -s * d.y - c * d.z, c * d.y - s * d.z)
+}
+
+impl Mandible {
+    /// Builds the mandible for an anatomy.
+    ///
+    /// Geometry (world, m): upper mid-incisor point U = (0, e, 0) with e =
+    /// `upper_incisor_edge_mm` (labial face at z = 0); the lower incisor tip sits above the upper
+    /// edge by the overbite and behind it by the overjet, L₀ = (0, e + overbite, −overjet); the
+    /// condyle rest centre C₀ = L₀ + (0, 40, −90) mm (see [`JawParams`]); the centre of mass on
+    /// the segment L₀C₀ at `com_fraction`.
+    pub fn new(anatomy: &AnatomyParams, params: JawParams) -> Self {
+        let mm = 1e-3;
+        let upper_incisor = Vec3::new(0.0, anatomy.upper_incisor_edge_mm * mm, 0.0);
+        let lower_incisor_rest = Vec3::new(
+            0.0,
+            (anatomy.upper_incisor_edge_mm + anatomy.overbite_mm) * mm,
+            -anatomy.overjet_mm * mm,
+        );
+        let condyle_rest = lower_incisor_rest
+            + Vec3::new(0.0, params.condyle_above_mm, -params.condyle_behind_mm) * mm;
+        let com_rest =
+            lower_incisor_rest + (condyle_rest - lower_incisor_rest) * params.com_fraction;
+        let bite_point_rest = lower_incisor_rest + Vec3::from(params.bite_point_mm) * mm;
+        let muscles = if params.muscles {
+            ATTACHMENTS
+                .iter()
+                .map(|a| {
+                    let base = if a.relative_to_incisor {
+                        lower_incisor_rest
+                    } else {
+                        condyle_rest
+                    };
+                    let origin = base + Vec3::from(a.origin_mm) * mm;
+                    let insertion_rest = base + Vec3::from(a.insertion_mm) * mm;
+                    LineMuscle {
+                        muscle: a.muscle,
+                        origin,
+                        insertion_rest,
+                        opt_length: (insertion_rest - origin).norm(),
+                        max_force: a.muscle.max_force_n(),
+                    }
+                })
+                .collect()
+        } else {
+            Vec::new()
+        };
+        Self {
+            params,
+            condyle_rest,
+            com_rest,
+            upper_incisor,
+            lower_incisor_rest,
+            bite_point_rest,
+            muscles,
+            activation: [0.0; 9],
+        }
+    }
+
+    /// The parameters it was built with.
+    pub fn params(&self) -> &JawParams {
+        &self.params
+    }
+
+    /// Sets a muscle pair's activation, clamped to [0, 1] (non-finite values become 0).
+    pub fn set_activation(&mut self, m: JawMuscle, a: f64) {
+        self.activation[m.index()] = if a.is_finite() {
+            a.clamp(0.0, 1.0)
+        } else {
+            0.0
+        };
+    }
+    /// Sets all nine activations in [`JawMuscle::ALL`] order (clamped like
+    /// [`Mandible::set_activation`]).
+    pub fn set_activations(&mut self, a: &[f64; 9]) {
+        for m in JawMuscle::ALL {
+            self.set_activation(m, a[m.index()]);
+        }
+    }
+    /// A muscle pair's activation.
+    pub fn activation(&self, m: JawMuscle) -> f64 {
+        self.activation[m.index()]
+    }
+
+    /// The muscles (empty when built with `muscles: false`).
+    pub fn muscles(&self) -> &[LineMuscle] {
+        &self.muscles
+    }
+
+    /// Rest condyle centre C₀ (m).
+    pub fn condyle_rest(&self) -> Vec3 {
+        self.condyle_rest
+    }
+    /// Condyle centre C(s) (m): on the path by construction.
+    pub fn condyle(&self, q: &[f64]) -> Vec3 {
+        let p = &self.params.path;
+        self.condyle_rest + Vec3::new(0.0, p.y(q[DOF_S]), q[DOF_S])
+    }
+    /// Centre of mass at q (m).
+    pub fn com(&self, q: &[f64]) -> Vec3 {
+        self.kin(q, &self.com_rest).x
+    }
+    /// The fixed upper mid-incisor point U (m).
+    pub fn upper_incisor_point(&self) -> Vec3 {
+        self.upper_incisor
+    }
+    /// Rest position of the lower mid-incisor point L₀ (m); map it (or any lower-teeth point)
+    /// with [`RigidBodyDofs::map_point`] or [`Mandible::pose`].
+    pub fn lower_incisor_rest(&self) -> Vec3 {
+        self.lower_incisor_rest
+    }
+    /// Lower mid-incisor point L(q) (m).
+    pub fn lower_incisor_point(&self, q: &[f64]) -> Vec3 {
+        self.kin(q, &self.lower_incisor_rest).x
+    }
+    /// Jaw opening (mm): |U − L(q)| − |U − L₀|, zero in occlusion, positive open.
+    pub fn opening_mm(&self, q: &[f64]) -> f64 {
+        let u = self.upper_incisor;
+        ((u - self.lower_incisor_point(q)).norm() - (u - self.lower_incisor_rest).norm()) * 1e3
+    }
+    /// Upward penetration of the occlusal stop point past its occlusion height (m); positive
+    /// means the teeth are pressed into each other.
+    pub fn bite_penetration(&self, q: &[f64]) -> f64 {
+        self.kin(q, &self.bite_point_rest).x.y - self.bite_point_rest.y
+    }
+    /// The rigid motion at q as an isometry taking rest positions to world positions
+    /// (x = R X + t with t = C(s) − R C₀), e.g. to move a lower-teeth contact mesh.
+    pub fn pose(&self, q: &[f64]) -> Isometry3<f64> {
+        let r = UnitQuaternion::from_axis_angle(&Vec3::x_axis(), q[DOF_THETA]);
+        let t = self.condyle(q) - r * self.condyle_rest;
+        Isometry3::from_parts(Translation3::from(t), r)
+    }
+    /// Length (m) of a muscle's line at q (`None` if the scene has no muscles).
+    pub fn muscle_length(&self, q: &[f64], m: JawMuscle) -> Option<f64> {
+        let mu = self.muscles.iter().find(|x| x.muscle == m)?;
+        Some((self.kin(q, &mu.insertion_rest).x - mu.origin).norm())
+    }
+    /// Total tension of a bilateral pair (N, both sides) at (q, q̇) and its current activation.
+    pub fn muscle_tension(&self, q: &[f64], qdot: &[f64], m: JawMuscle) -> Option<f64> {
+        let mu = self.muscles.iter().find(|x| x.muscle == m)?;
+        let k = self.kin(q, &mu.insertion_rest);
+        let w = k.x - mu.origin;
+        let l = w.norm();
+        let u = w / l;
+        let ldot = u.dot(&k.j[0]) * qdot[0] + u.dot(&k.j[1]) * qdot[1];
+        let (t, _, _) = mu.tension(&self.params.hill, l, ldot, self.activation(m));
+        Some(2.0 * t)
+    }
+
+    fn kin(&self, q: &[f64], x_rest: &Vec3) -> PointKin {
+        let p = &self.params.path;
+        let s = q[DOF_S];
+        let (sn, cs) = q[DOF_THETA].sin_cos();
+        let d = x_rest - self.condyle_rest;
+        let rd = rot(cs, sn, &d);
+        let drd = drot(cs, sn, &d);
+        let c = self.condyle_rest + Vec3::new(0.0, p.y(s), s);
+        PointKin {
+            x: c + rd,
+            j: [Vec3::new(0.0, p.dy(s), 1.0), drd],
+            h: [
+                [Vec3::new(0.0, p.d2y(s), 0.0), Vec3::zeros()],
+                [Vec3::zeros(), -rd],
+            ],
+            t_sss: Vec3::new(0.0, p.d3y(), 0.0),
+            t_ttt: -drd,
+        }
+    }
+}
+
+impl RigidBodyDofs for Mandible {
+    fn n_dofs(&self) -> usize {
+        2
+    }
+
+    fn rest_coordinates(&self) -> Vec<f64> {
+        vec![0.0, 0.0]
+    }
+
+    fn map_point(&self, q: &[f64], x_rest: &Vec3, jac: &mut [Vec3], hess: &mut [Vec3]) -> Vec3 {
+        let k = self.kin(q, x_rest);
+        jac[..2].copy_from_slice(&k.j);
+        for a in 0..2 {
+            for b in 0..2 {
+                hess[a * 2 + b] = k.h[a][b];
+            }
+        }
+        k.x
+    }
+
+    fn mass_matrix(&self, q: &[f64], out: &mut [f64]) {
+        let k = self.kin(q, &self.com_rest);
+        let m = self.params.mass_kg;
+        for a in 0..2 {
+            for b in 0..2 {
+                out[a * 2 + b] = m * k.j[a].dot(&k.j[b]);
+            }
+        }
+        out[3] += self.params.inertia_kgm2;
+    }
+
+    fn applied_forces(
+        &self,
+        q: &[f64],
+        qdot: &[f64],
+        _t: f64,
+        force: &mut [f64],
+        dq: &mut [f64],
+        dqdot: &mut [f64],
+    ) {
+        let pr = &self.params;
+        let mut f = [0.0; 2];
+        let mut kq = [[0.0; 2]; 2];
+        let mut kv = [[0.0; 2]; 2];
+        let m = pr.mass_kg;
+        let v = [qdot[0], qdot[1]];
+
+        // Centre of mass: gravity, quadratic-velocity inertia force, frame damping.
+        let c = self.kin(q, &self.com_rest);
+        let g = Vec3::new(0.0, -pr.gravity_m_s2, 0.0);
+        let vc = c.j[0] * v[0] + c.j[1] * v[1];
+        // hq = Σ_bc H_bc q̇_b q̇_c, and its q-derivative Σ_bc ∂H_bc/∂q_e q̇_b q̇_c.
+        let hq = c.h[0][0] * v[0] * v[0] + c.h[1][1] * v[1] * v[1];
+        let dhq = [c.t_sss * v[0] * v[0], c.t_ttt * v[1] * v[1]];
+        // ∂hq/∂q̇_e = 2 Σ_b H_eb q̇_b.
+        let hv = [c.h[0][0] * (2.0 * v[0]), c.h[1][1] * (2.0 * v[1])];
+        let dt = m * pr.frame_damping_per_s;
+        let dr = pr.inertia_kgm2 * pr.rotary_damping_per_s;
+        for a in 0..2 {
+            f[a] += m * g.dot(&c.j[a]) - m * c.j[a].dot(&hq) - dt * c.j[a].dot(&vc);
+            for e in 0..2 {
+                // ∂vc/∂q_e = Σ_b H_be q̇_b.
+                let dvc = c.h[0][e] * v[0] + c.h[1][e] * v[1];
+                kq[a][e] += m * g.dot(&c.h[a][e])
+                    - m * (c.h[a][e].dot(&hq) + c.j[a].dot(&dhq[e]))
+                    - dt * (c.h[a][e].dot(&vc) + c.j[a].dot(&dvc));
+                kv[a][e] += -m * c.j[a].dot(&hv[e]) - dt * c.j[a].dot(&c.j[e]);
+            }
+        }
+        f[1] -= dr * v[1];
+        kv[1][1] -= dr;
+
+        // Bite stop: V = k ∫ r(d), d = y_B(q) − y_B0.
+        if pr.bite_stop {
+            let b = self.kin(q, &self.bite_point_rest);
+            let d = b.x.y - self.bite_point_rest.y;
+            let (r, drr) = smooth_ramp(d, pr.bite_onset_m);
+            if drr > 0.0 {
+                let k = pr.bite_stiffness_n_per_m;
+                for a in 0..2 {
+                    f[a] -= k * r * b.j[a].y;
+                    for e in 0..2 {
+                        kq[a][e] -= k * (drr * b.j[a].y * b.j[e].y + r * b.h[a][e].y);
+                    }
+                }
+            }
+        }
+
+        // Joint limits on s (fossa behind, crest in front) and the optional rotation stop.
+        if pr.path_limits {
+            let k = pr.path_limit_stiffness_n_per_m;
+            let (r0, d0) = smooth_ramp(-q[DOF_S], pr.path_limit_onset_m);
+            let (r1, d1) = smooth_ramp(q[DOF_S] - pr.path.length, pr.path_limit_onset_m);
+            f[0] += k * (r0 - r1);
+            kq[0][0] -= k * (d0 + d1);
+        }
+        if let Some(tmax) = pr.max_rotation_rad {
+            let k = pr.rotation_limit_stiffness;
+            let (r, d) = smooth_ramp(q[DOF_THETA] - tmax, pr.rotation_limit_onset_rad);
+            f[1] -= k * r;
+            kq[1][1] -= k * d;
+        }
+
+        // Muscles: Q = −2T ∂l/∂q.
+        for mu in &self.muscles {
+            let p = self.kin(q, &mu.insertion_rest);
+            let w = p.x - mu.origin;
+            let l = w.norm();
+            let u = w / l;
+            let gl = [u.dot(&p.j[0]), u.dot(&p.j[1])];
+            let mut dg = [[0.0; 2]; 2];
+            for a in 0..2 {
+                for b in 0..2 {
+                    dg[a][b] = (p.j[a].dot(&p.j[b]) - gl[a] * gl[b]) / l + u.dot(&p.h[a][b]);
+                }
+            }
+            let ldot = gl[0] * v[0] + gl[1] * v[1];
+            let (t, tl, tv) = mu.tension(&pr.hill, l, ldot, self.activation(mu.muscle));
+            for a in 0..2 {
+                f[a] -= 2.0 * t * gl[a];
+                for b in 0..2 {
+                    let dldot = dg[0][b] * v[0] + dg[1][b] * v[1];
+                    kq[a][b] -= 2.0 * ((tl * gl[b] + tv * dldot) * gl[a] + t * dg[a][b]);
+                    kv[a][b] -= 2.0 * tv * gl[b] * gl[a];
+                }
+            }
+        }
+
+        force[..2].copy_from_slice(&f);
+        for a in 0..2 {
+            for b in 0..2 {
+                dq[a * 2 + b] = kq[a][b];
+                dqdot[a * 2 + b] = kv[a][b];
+            }
+        }
+    }
+}

@@ -1,0 +1,188 @@
+//! Jaw muscles as bilateral line actuators (Hill type).
+//!
+//! Each [`JawMuscle`] is a pair of straight lines, one per side, from a skull-fixed origin O
+//! (the hyoid, held fixed, for the anterior digastric) to a mandible-fixed insertion P(q). One
+//! activation drives both sides. The scenes are left–right symmetric and the mandible moves in
+//! the sagittal plane, so the lateral force components of the two sides cancel and the pair acts
+//! as one line of tension 2·T along the right side's line (the x-offsets only shorten the
+//! sagittal projection, which J = ∂P/∂q picks out automatically because ∂P_x/∂q = 0).
+//!
+//! Tension per side (N), with l̃ = l / l_opt and ε = l̃ − 1:
+//!
+//! T = F_max · [a · f_L(l̃) + f_P(ε)] + β F_max · l̇,
+//!
+//! - active force–length: f_L = exp(−(l̃ − 1)² / γ) (Thelen 2003, γ = 0.45);
+//! - passive: f_P = p · r(ε) · exp(k r(ε)), with r the C¹ ramp (0 for ε ≤ 0, ε²/(2δ) for
+//!   0 < ε < δ, ε − δ/2 beyond): zero at and below the slack length, small near it;
+//! - damping along the line: β F_max l̇ (β in s/m).
+//!
+//! l_opt and the slack length are both the muscle's length in occlusion (the Peck-muscle choice
+//! of the reference toolkit's jaw model: optimal length = rest length).
+
+use crate::Vec3;
+use crate::scene::JawMuscle;
+
+/// Hill-model constants shared by all jaw muscles.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct HillParams {
+    /// Width γ of the Gaussian active force–length curve (Thelen 2003: 0.45).
+    pub gamma: f64,
+    /// Passive slope p: passive force per unit strain relative to F_max near slack.
+    pub passive_slope: f64,
+    /// Exponential stiffening k of the passive curve.
+    pub passive_exp: f64,
+    /// Strain width δ of the passive curve's smooth onset.
+    pub passive_onset: f64,
+    /// Damping β along the line, per newton of maximum force (s/m).
+    pub damping_s_per_m: f64,
+}
+
+impl Default for HillParams {
+    /// p = 0.1 and k = 5 make the passive part small near rest (1.6 % of F_max at 10 % strain)
+    /// but stiffening (67 % at 30 %), which holds the jaw alone at a postural rest of a few mm
+    /// against gravity and limits the opening with all openers at 1.0 (see the jaw README note).
+    fn default() -> Self {
+        Self {
+            gamma: 0.45,
+            passive_slope: 0.1,
+            passive_exp: 5.0,
+            passive_onset: 0.01,
+            damping_s_per_m: 0.01,
+        }
+    }
+}
+
+/// Origin and insertion of one muscle's right-side line, in mm, in the mandible's anatomical
+/// frame: x lateral, y up, z anterior, **relative to the rest condyle centre** (except where
+/// [`Attachment::relative_to_incisor`] says relative to the lower incisor tip).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Attachment {
+    /// The muscle.
+    pub muscle: JawMuscle,
+    /// Skull-fixed (or hyoid) origin, mm.
+    pub origin_mm: [f64; 3],
+    /// Mandible-fixed insertion, mm.
+    pub insertion_mm: [f64; 3],
+    /// The coordinates are relative to the lower incisor tip instead of the condyle.
+    pub relative_to_incisor: bool,
+}
+
+/// Default attachments (right side; the left side mirrors x).
+///
+/// Estimates from standard anatomy (Gray's; the attachment layout of the Hannam et al. 2008 /
+/// Koolstra & van Eijden 1997 jaw models), placed on this model's mandible (condyle 90 mm behind,
+/// 40 mm above the lower incisor tip; condyles ±50 mm apart laterally would put them at x ≈ 50):
+///
+/// | muscle | origin | insertion |
+/// |---|---|---|
+/// | anterior digastric | hyoid body, 45 mm behind / 48 mm below the incisor tip | digastric fossa, 8 mm behind / 32 mm below it |
+/// | inferior lateral pterygoid | lateral pterygoid plate, 30 mm in front / 12 mm below the condyle, x 20 | pterygoid fovea on the condylar neck, x 42 |
+/// | superior lateral pterygoid | infratemporal crest, 28 mm in front / level, x 22 | condyle neck and disc, x 45 |
+/// | anterior temporalis | anterior temporal fossa | coronoid tip |
+/// | middle temporalis | mid temporal fossa, above the condyle | coronoid, posterior edge |
+/// | posterior temporalis | posterior fossa, behind the condyle (near-horizontal fibres) | coronoid notch |
+/// | superficial masseter | anterior zygomatic arch | angle of the mandible |
+/// | deep masseter | posterior zygomatic arch | upper lateral ramus |
+/// | medial pterygoid | medial pterygoid plate (x 15) | medial angle |
+pub const ATTACHMENTS: [Attachment; 9] = [
+    Attachment {
+        muscle: JawMuscle::AnteriorDigastric,
+        origin_mm: [12.0, -48.0, -45.0],
+        insertion_mm: [8.0, -32.0, -8.0],
+        relative_to_incisor: true,
+    },
+    Attachment {
+        muscle: JawMuscle::InferiorLateralPterygoid,
+        origin_mm: [20.0, -12.0, 30.0],
+        insertion_mm: [42.0, -6.0, 3.0],
+        relative_to_incisor: false,
+    },
+    Attachment {
+        muscle: JawMuscle::SuperiorLateralPterygoid,
+        origin_mm: [22.0, 0.0, 28.0],
+        insertion_mm: [45.0, -2.0, 2.0],
+        relative_to_incisor: false,
+    },
+    Attachment {
+        muscle: JawMuscle::AnteriorTemporalis,
+        origin_mm: [50.0, 45.0, 35.0],
+        insertion_mm: [45.0, -5.0, 30.0],
+        relative_to_incisor: false,
+    },
+    Attachment {
+        muscle: JawMuscle::MiddleTemporalis,
+        origin_mm: [55.0, 55.0, 15.0],
+        insertion_mm: [45.0, -3.0, 27.0],
+        relative_to_incisor: false,
+    },
+    Attachment {
+        muscle: JawMuscle::PosteriorTemporalis,
+        origin_mm: [55.0, 35.0, -15.0],
+        insertion_mm: [45.0, 0.0, 24.0],
+        relative_to_incisor: false,
+    },
+    Attachment {
+        muscle: JawMuscle::SuperficialMasseter,
+        origin_mm: [55.0, -10.0, 30.0],
+        insertion_mm: [48.0, -55.0, 10.0],
+        relative_to_incisor: false,
+    },
+    Attachment {
+        muscle: JawMuscle::DeepMasseter,
+        origin_mm: [54.0, -5.0, 12.0],
+        insertion_mm: [50.0, -30.0, 8.0],
+        relative_to_incisor: false,
+    },
+    Attachment {
+        muscle: JawMuscle::MedialPterygoid,
+        origin_mm: [15.0, -10.0, 30.0],
+        insertion_mm: [43.0, -50.0, 8.0],
+        relative_to_incisor: false,
+    },
+];
+
+/// One bilateral jaw muscle pair, resolved in world coordinates (m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct LineMuscle {
+    /// Which muscle.
+    pub muscle: JawMuscle,
+    /// Skull-fixed origin (world, m).
+    pub origin: Vec3,
+    /// Insertion's rest position (world, m); it moves with the mandible.
+    pub insertion_rest: Vec3,
+    /// Optimal fibre length = slack length = the length in occlusion (m).
+    pub opt_length: f64,
+    /// Maximum force per side (N).
+    pub max_force: f64,
+}
+
+/// Value and first derivative of the C¹ ramp r(ε) used by the passive curve and the stops.
+#[inline]
+pub(crate) fn smooth_ramp(x: f64, delta: f64) -> (f64, f64) {
+    if x <= 0.0 {
+        (0.0, 0.0)
+    } else if x < delta {
+        (x * x / (2.0 * delta), x / delta)
+    } else {
+        (x - 0.5 * delta, 1.0)
+    }
+}
+
+impl LineMuscle {
+    /// Tension per side (N) and its partial derivatives ∂T/∂l (N/m) and ∂T/∂l̇ (N·s/m), at
+    /// length `l`, lengthening rate `ldot` and activation `a`.
+    pub fn tension(&self, hill: &HillParams, l: f64, ldot: f64, a: f64) -> (f64, f64, f64) {
+        let lt = l / self.opt_length;
+        let e = lt - 1.0;
+        let fl = (-e * e / hill.gamma).exp();
+        let dfl = fl * (-2.0 * e / hill.gamma);
+        let (r, dr) = smooth_ramp(e, hill.passive_onset);
+        let ex = (hill.passive_exp * r).exp();
+        let fp = hill.passive_slope * r * ex;
+        let dfp = hill.passive_slope * dr * ex * (1.0 + hill.passive_exp * r);
+        let c = hill.damping_s_per_m * self.max_force;
+        let t = self.max_force * (a * fl + fp) + c * ldot;
+        let dt_dl = self.max_force * (a * dfl + dfp) / self.opt_length;
+        (t, dt_dl, c)
+    }
+}
