@@ -309,7 +309,7 @@ impl Mandible {
             j: [Vec3::new(0.0, p.dy(s), 1.0), drd],
             h: [
                 [Vec3::new(0.0, p.d2y(s), 0.0), Vec3::zeros()],
-                [Vec3::zeros(), -rd],
+                [Vec3::zeros(), Vec3::new(0.0, -rd.y, -rd.z)],
             ],
             t_sss: Vec3::new(0.0, p.d3y(), 0.0),
             t_ttt: -drd,

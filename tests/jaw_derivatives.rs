@@ -1,0 +1,190 @@
+//! The mandible's kinematics and forces against their own finite differences.
+
+use lipjaw::Vec3;
+use lipjaw::anatomy::AnatomyParams;
+use lipjaw::jaw::{JawParams, Mandible};
+use lipjaw::rigid::RigidBodyDofs;
+use lipjaw::scene::JawMuscle;
+
+fn jaw(params: JawParams) -> Mandible {
+    let mut m = Mandible::new(&AnatomyParams::default(), params);
+    // Distinct, non-trivial activations so every muscle's active term is exercised.
+    for (i, mu) in JawMuscle::ALL.iter().enumerate() {
+        m.set_activation(*mu, 0.1 + 0.09 * i as f64);
+    }
+    m
+}
+
+fn forces(b: &Mandible, q: &[f64], v: &[f64]) -> ([f64; 2], [f64; 4], [f64; 4]) {
+    let (mut f, mut kq, mut kv) = ([0.0; 2], [0.0; 4], [0.0; 4]);
+    b.applied_forces(q, v, 0.0, &mut f, &mut kq, &mut kv);
+    (f, kq, kv)
+}
+
+/// Central-difference check of ∂Q/∂q and ∂Q/∂q̇ at one state.
+fn check_forces(b: &Mandible, q: [f64; 2], v: [f64; 2], label: &str) {
+    let (_, kq, kv) = forces(b, &q, &v);
+    let eps = 1e-8;
+    let scale_q = kq.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    let scale_v = kv.iter().fold(0.0f64, |m, x| m.max(x.abs()));
+    for bdof in 0..2 {
+        let (mut qp, mut qm) = (q, q);
+        qp[bdof] += eps;
+        qm[bdof] -= eps;
+        let (fp, _, _) = forces(b, &qp, &v);
+        let (fm, _, _) = forces(b, &qm, &v);
+        let (mut vp, mut vm) = (v, v);
+        vp[bdof] += eps;
+        vm[bdof] -= eps;
+        let (gp, _, _) = forces(b, &q, &vp);
+        let (gm, _, _) = forces(b, &q, &vm);
+        for a in 0..2 {
+            let fd = (fp[a] - fm[a]) / (2.0 * eps);
+            let an = kq[a * 2 + bdof];
+            assert!(
+                (fd - an).abs() <= 1e-5 * scale_q + 1e-9,
+                "{label}: dQ{a}/dq{bdof}: analytic {an}, FD {fd}"
+            );
+            let fd = (gp[a] - gm[a]) / (2.0 * eps);
+            let an = kv[a * 2 + bdof];
+            assert!(
+                (fd - an).abs() <= 1e-5 * scale_v + 1e-9,
+                "{label}: dQ{a}/dqdot{bdof}: analytic {an}, FD {fd}"
+            );
+        }
+    }
+}
+
+#[test]
+fn applied_force_derivatives_match_finite_differences() {
+    let b = jaw(JawParams::default());
+    check_forces(&b, [3e-3, 0.15], [0.02, 1.5], "open, moving");
+    check_forces(&b, [8e-3, 0.35], [-0.05, -2.0], "wide open, closing");
+    // Bite stop: beyond its smooth onset and inside it.
+    let onset = JawParams::default().bite_onset_m;
+    let (contact, in_onset) = ([1e-4, -4e-3], [1e-4, -1.45e-3]);
+    assert!(b.bite_penetration(&contact) > onset);
+    let d = b.bite_penetration(&in_onset);
+    assert!(d > 0.0 && d < onset, "onset state penetration {d}");
+    check_forces(&b, contact, [0.0, -0.3], "bite contact");
+    check_forces(&b, in_onset, [0.01, 0.1], "bite onset");
+    // Path limits (behind the fossa, past the crest) and the rotation stop.
+    check_forces(&b, [-5e-5, 0.05], [0.0, 0.0], "fossa limit onset");
+    check_forces(&b, [-1e-3, 0.05], [0.01, 0.0], "fossa limit");
+    check_forces(
+        &b,
+        [12.5e-3, 0.65],
+        [0.01, 0.2],
+        "crest and rotation limits",
+    );
+}
+
+#[test]
+fn map_point_derivatives_match_finite_differences() {
+    let b = jaw(JawParams::default());
+    let n = 2;
+    let points = [
+        b.lower_incisor_rest(),
+        Vec3::new(0.03, -0.02, -0.01),
+        Vec3::new(-0.045, 0.01, -0.06),
+    ];
+    for q in [[0.0, 0.0], [4e-3, 0.2], [11e-3, -0.05]] {
+        for x in &points {
+            let (mut j, mut h) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n * n]);
+            b.map_point(&q, x, &mut j, &mut h);
+            let eps = 1e-7;
+            for c in 0..n {
+                let (mut qp, mut qm) = (q, q);
+                qp[c] += eps;
+                qm[c] -= eps;
+                let (mut jp, mut hp) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n * n]);
+                let (mut jm, mut hm) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n * n]);
+                let xp = b.map_point(&qp, x, &mut jp, &mut hp);
+                let xm = b.map_point(&qm, x, &mut jm, &mut hm);
+                assert!(
+                    ((xp - xm) / (2.0 * eps) - j[c]).norm() < 1e-8,
+                    "jac {c} at {q:?}"
+                );
+                for a in 0..n {
+                    let fd = (jp[a] - jm[a]) / (2.0 * eps);
+                    assert!((fd - h[a * n + c]).norm() < 1e-7, "hess {a}{c} at {q:?}");
+                }
+            }
+        }
+    }
+    // Rest coordinates map every point to itself.
+    let (mut j, mut h) = (vec![Vec3::zeros(); n], vec![Vec3::zeros(); n * n]);
+    for x in &points {
+        let y = b.map_point(&b.rest_coordinates(), x, &mut j, &mut h);
+        assert!((y - x).norm() < 1e-15);
+    }
+}
+
+#[test]
+fn pose_agrees_with_map_point() {
+    let b = jaw(JawParams::default());
+    let q = [6e-3, 0.3];
+    let x = Vec3::new(0.02, -0.03, -0.01);
+    let (mut j, mut h) = (vec![Vec3::zeros(); 2], vec![Vec3::zeros(); 4]);
+    let y = b.map_point(&q, &x, &mut j, &mut h);
+    let z = b.pose(&q) * nalgebra::Point3::from(x);
+    assert!((y - z.coords).norm() < 1e-15);
+}
+
+/// With only inertia in Q (no gravity, damping, stops or muscles), Q must equal the Lagrangian
+/// quadratic-velocity force −Ṁ q̇ + ½ ∂(q̇ᵀ M q̇)/∂q, computed here from finite differences of M.
+#[test]
+fn quadratic_velocity_force_is_the_lagrangian_one() {
+    let b = Mandible::new(
+        &AnatomyParams::default(),
+        JawParams {
+            gravity_m_s2: 0.0,
+            frame_damping_per_s: 0.0,
+            rotary_damping_per_s: 0.0,
+            bite_stop: false,
+            path_limits: false,
+            max_rotation_rad: None,
+            muscles: false,
+            ..Default::default()
+        },
+    );
+    let q = [5e-3, 0.25];
+    let v = [0.08, -3.0];
+    let (f, _, _) = forces(&b, &q, &v);
+    let eps = 1e-7;
+    let mut dm = [[0.0; 4]; 2];
+    for c in 0..2 {
+        let (mut qp, mut qm) = (q, q);
+        qp[c] += eps;
+        qm[c] -= eps;
+        let (mut mp, mut mm) = ([0.0; 4], [0.0; 4]);
+        b.mass_matrix(&qp, &mut mp);
+        b.mass_matrix(&qm, &mut mm);
+        for k in 0..4 {
+            dm[c][k] = (mp[k] - mm[k]) / (2.0 * eps);
+        }
+    }
+    for a in 0..2 {
+        let mdot_v: f64 = (0..2)
+            .map(|bb| (0..2).map(|c| dm[c][a * 2 + bb] * v[c]).sum::<f64>() * v[bb])
+            .sum();
+        let half_grad: f64 = 0.5
+            * (0..2)
+                .map(|bb| {
+                    (0..2)
+                        .map(|c| v[bb] * dm[a][bb * 2 + c] * v[c])
+                        .sum::<f64>()
+                })
+                .sum::<f64>();
+        let expect = -mdot_v + half_grad;
+        assert!(
+            (f[a] - expect).abs() < 1e-6 * (1.0 + expect.abs()),
+            "dof {a}: {} vs {}",
+            f[a],
+            expect
+        );
+    }
+    let mut m = [0.0; 4];
+    b.mass_matrix(&q, &mut m);
+    assert!((m[1] - m[2]).abs() < 1e-18 && m[0] > 0.0 && m[0] * m[3] - m[1] * m[2] > 0.0);
+}
