@@ -22,6 +22,9 @@
 //! - joint limits: one-sided penalties keeping s in [0, L] and, optionally, θ ≤ θ_max;
 //! - the nine bilateral line muscles (see [`crate::jaw::muscle`]).
 
+// Index loops mirror the component formulas (Q_a, ∂Q_a/∂q_b) in the docs.
+#![allow(clippy::needless_range_loop)]
+
 use super::muscle::{ATTACHMENTS, HillParams, LineMuscle, smooth_ramp};
 use super::path::EminencePath;
 use crate::Vec3;
@@ -102,13 +105,13 @@ impl Default for JawParams {
             frame_damping_per_s: 2.0,
             rotary_damping_per_s: 2.0,
             bite_stop: true,
-            bite_stiffness_n_per_m: 5.0e6,
+            bite_stiffness_n_per_m: 2.0e7,
             bite_onset_m: 2.0e-5,
             bite_point_mm: [0.0, -3.0, -35.0],
             path_limits: true,
-            path_limit_stiffness_n_per_m: 1.0e6,
+            path_limit_stiffness_n_per_m: 1.0e7,
             path_limit_onset_m: 1.0e-4,
-            max_rotation_rad: Some(0.6),
+            max_rotation_rad: Some(0.5),
             rotation_limit_stiffness: 50.0,
             rotation_limit_onset_rad: 0.01,
             muscles: true,

@@ -38,14 +38,15 @@ pub struct HillParams {
 }
 
 impl Default for HillParams {
-    /// p = 0.1 and k = 5 make the passive part small near rest (1.6 % of F_max at 10 % strain)
-    /// but stiffening (67 % at 30 %), which holds the jaw alone at a postural rest of a few mm
-    /// against gravity and limits the opening with all openers at 1.0 (see the jaw README note).
+    /// p = 0.04 and k = 3: the passive part is small (0.5 % of F_max at 10 % strain, 2.9 % at
+    /// 30 %). Chosen so that the jaw alone, with all activations 0, settles under gravity at a
+    /// postural rest about 3.6 mm open (the clinical freeway space is 2–4 mm), and so that the
+    /// jaw alone opens well beyond the 21 mm the face-attached calibration needs.
     fn default() -> Self {
         Self {
             gamma: 0.45,
-            passive_slope: 0.1,
-            passive_exp: 5.0,
+            passive_slope: 0.04,
+            passive_exp: 3.0,
             passive_onset: 0.01,
             damping_s_per_m: 0.01,
         }
@@ -75,19 +76,19 @@ pub struct Attachment {
 ///
 /// | muscle | origin | insertion |
 /// |---|---|---|
-/// | anterior digastric | hyoid body, 45 mm behind / 48 mm below the incisor tip | digastric fossa, 8 mm behind / 32 mm below it |
+/// | anterior digastric | hyoid body (fixed), 42 mm behind / 55 mm below the incisor tip | digastric fossa, 8 mm behind / 32 mm below it |
 /// | inferior lateral pterygoid | lateral pterygoid plate, 30 mm in front / 12 mm below the condyle, x 20 | pterygoid fovea on the condylar neck, x 42 |
 /// | superior lateral pterygoid | infratemporal crest, 28 mm in front / level, x 22 | condyle neck and disc, x 45 |
-/// | anterior temporalis | anterior temporal fossa | coronoid tip |
-/// | middle temporalis | mid temporal fossa, above the condyle | coronoid, posterior edge |
-/// | posterior temporalis | posterior fossa, behind the condyle (near-horizontal fibres) | coronoid notch |
+/// | anterior temporalis | anterior temporal fossa, 60 mm above the condyle | coronoid tip |
+/// | middle temporalis | mid temporal fossa, 68 mm above the condyle | coronoid, posterior edge |
+/// | posterior temporalis | posterior fossa, 28 mm behind / 40 mm above the condyle (oblique, retruding) | coronoid notch |
 /// | superficial masseter | anterior zygomatic arch | angle of the mandible |
 /// | deep masseter | posterior zygomatic arch | upper lateral ramus |
 /// | medial pterygoid | medial pterygoid plate (x 15) | medial angle |
 pub const ATTACHMENTS: [Attachment; 9] = [
     Attachment {
         muscle: JawMuscle::AnteriorDigastric,
-        origin_mm: [12.0, -48.0, -45.0],
+        origin_mm: [12.0, -55.0, -42.0],
         insertion_mm: [8.0, -32.0, -8.0],
         relative_to_incisor: true,
     },
@@ -105,19 +106,19 @@ pub const ATTACHMENTS: [Attachment; 9] = [
     },
     Attachment {
         muscle: JawMuscle::AnteriorTemporalis,
-        origin_mm: [50.0, 45.0, 35.0],
+        origin_mm: [50.0, 60.0, 38.0],
         insertion_mm: [45.0, -5.0, 30.0],
         relative_to_incisor: false,
     },
     Attachment {
         muscle: JawMuscle::MiddleTemporalis,
-        origin_mm: [55.0, 55.0, 15.0],
+        origin_mm: [55.0, 68.0, 12.0],
         insertion_mm: [45.0, -3.0, 27.0],
         relative_to_incisor: false,
     },
     Attachment {
         muscle: JawMuscle::PosteriorTemporalis,
-        origin_mm: [55.0, 35.0, -15.0],
+        origin_mm: [55.0, 40.0, -28.0],
         insertion_mm: [45.0, 0.0, 24.0],
         relative_to_incisor: false,
     },

@@ -1,0 +1,351 @@
+//! The jaw alone (no face), integrated by the standalone backward-Euler integrator.
+//! Run with `cargo test --test jaw_dynamics -- --nocapture` to see the measured numbers.
+
+use lipjaw::anatomy::AnatomyParams;
+use lipjaw::jaw::{BackwardEuler, DOF_S, DOF_THETA, JawParams, Mandible, RigidState};
+use lipjaw::rigid::RigidBodyDofs;
+use lipjaw::scene::{JawMuscle, Profile};
+use std::f64::consts::PI;
+
+const OPENERS: [JawMuscle; 2] = [
+    JawMuscle::AnteriorDigastric,
+    JawMuscle::InferiorLateralPterygoid,
+];
+const CLOSERS: [JawMuscle; 6] = [
+    JawMuscle::AnteriorTemporalis,
+    JawMuscle::MiddleTemporalis,
+    JawMuscle::PosteriorTemporalis,
+    JawMuscle::SuperficialMasseter,
+    JawMuscle::DeepMasseter,
+    JawMuscle::MedialPterygoid,
+];
+
+fn forces(b: &Mandible, q: &[f64], v: &[f64]) -> ([f64; 2], [f64; 4], [f64; 4]) {
+    let (mut f, mut kq, mut kv) = ([0.0; 2], [0.0; 4], [0.0; 4]);
+    b.applied_forces(q, v, 0.0, &mut f, &mut kq, &mut kv);
+    (f, kq, kv)
+}
+
+/// Upward zero crossings of x(t) − x̄ (linear interpolation); returns the mean period.
+fn mean_period(t: &[f64], x: &[f64], mean: f64) -> (f64, usize) {
+    let mut cross = Vec::new();
+    for i in 1..x.len() {
+        let (a, b) = (x[i - 1] - mean, x[i] - mean);
+        if a < 0.0 && b >= 0.0 {
+            cross.push(t[i - 1] + (t[i] - t[i - 1]) * (-a) / (b - a));
+        }
+    }
+    let n = cross.len() - 1;
+    ((cross[n] - cross[0]) / n as f64, n)
+}
+
+fn free_swing_params() -> JawParams {
+    JawParams {
+        bite_stop: false,
+        max_rotation_rad: None,
+        muscles: false,
+        ..Default::default()
+    }
+}
+
+/// (a) With s pinned in the fossa, the jaw is a damped compound pendulum about the TMJ.
+/// Prediction: linearise at the equilibrium θ* (Q_θ = 0): M = M_θθ(θ*), K = −∂Q_θ/∂θ,
+/// C = −∂Q_θ/∂θ̇, ω_d = √(K/M − (C/2M)²). Cross-check against the closed form for the
+/// undamped pendulum, T₀ = 2π √((I + m d²)/(m g d)) with d the condyle–COM distance.
+#[test]
+fn pinned_swing_period_matches_small_oscillation_analysis() {
+    let b = Mandible::new(&AnatomyParams::default(), free_swing_params());
+    let p = *b.params();
+    // Equilibrium by Newton on Q_θ.
+    let mut q = [0.0, 1.0];
+    for _ in 0..50 {
+        let (f, kq, _) = forces(&b, &q, &[0.0, 0.0]);
+        q[1] -= f[1] / kq[3];
+    }
+    let (f, kq, kv) = forces(&b, &q, &[0.0, 0.0]);
+    assert!(f[1].abs() < 1e-12);
+    let mut m = [0.0; 4];
+    b.mass_matrix(&q, &mut m);
+    let (mm, k, c) = (m[3], -kq[3], -kv[3]);
+    let wd = (k / mm - (c / (2.0 * mm)).powi(2)).sqrt();
+    let t_pred = 2.0 * PI / wd;
+    let d = (b.com(&[0.0, 0.0]) - b.condyle_rest()).norm();
+    let t0 =
+        2.0 * PI * ((p.inertia_kgm2 + p.mass_kg * d * d) / (p.mass_kg * p.gravity_m_s2 * d)).sqrt();
+    assert!((k / mm - (2.0 * PI / t0).powi(2)).abs() < 1e-9 * k / mm);
+
+    let mut integ = BackwardEuler::new(2e-4);
+    integ.fixed = vec![true, false];
+    let mut st = RigidState {
+        t: 0.0,
+        q: vec![0.0, q[1] + 0.02],
+        qdot: vec![0.0, 0.0],
+    };
+    let (mut ts, mut th) = (vec![0.0], vec![st.q[1]]);
+    let mut max_path_err = 0.0f64;
+    while st.t < 2.0 {
+        integ.advance(&b, &mut st, 2e-4).unwrap();
+        ts.push(st.t);
+        th.push(st.q[1]);
+        max_path_err = max_path_err.max(path_error(&b, &st.q));
+    }
+    let (t_sim, n) = mean_period(&ts, &th, q[1]);
+    let err = (t_sim - t_pred).abs() / t_pred;
+    println!(
+        "pinned swing: θ* = {:.4} rad, M = {:.4e} kg m², K = {:.4e} N m/rad, C = {:.3e} N m s, \
+         T_pred = {:.5} s (undamped closed form {:.5} s), T_sim = {:.5} s over {n} periods, error {:.3} %",
+        q[1],
+        mm,
+        k,
+        c,
+        t_pred,
+        t0,
+        t_sim,
+        100.0 * err
+    );
+    assert!(n >= 3);
+    assert!(err < 0.02, "period error {err}");
+    assert!(max_path_err < 1e-6);
+}
+
+/// (a, 2-DOF) With the path limits off too, the condyle slides: the equilibrium is where the
+/// (continued) cubic path is lowest, y′(s*) = 0, with the COM below the condyle. Gravity's
+/// stiffness there is K = m g diag(y″(s*), d) (the potential m g y_c separates), M(q*) couples s
+/// and θ. Released along one eigenvector of K v = ω² M v (no damping), the jaw must swing with
+/// that mode's period.
+#[test]
+fn sliding_swing_periods_match_the_coupled_modes() {
+    let b = Mandible::new(
+        &AnatomyParams::default(),
+        JawParams {
+            path_limits: false,
+            frame_damping_per_s: 0.0,
+            rotary_damping_per_s: 0.0,
+            ..free_swing_params()
+        },
+    );
+    let mut q = [0.015, 1.0];
+    for _ in 0..50 {
+        let (f, kq, _) = forces(&b, &q, &[0.0, 0.0]);
+        let det = kq[0] * kq[3] - kq[1] * kq[2];
+        let dx = [
+            -(kq[3] * f[0] - kq[1] * f[1]) / det,
+            -(-kq[2] * f[0] + kq[0] * f[1]) / det,
+        ];
+        q[0] += dx[0];
+        q[1] += dx[1];
+    }
+    let (f, kq, _) = forces(&b, &q, &[0.0, 0.0]);
+    assert!(f[0].abs() < 1e-10 && f[1].abs() < 1e-10);
+    assert!(b.params().path.dy(q[0]).abs() < 1e-9);
+    let k = nalgebra::Matrix2::new(-kq[0], -kq[1], -kq[2], -kq[3]);
+    let mut mv = [0.0; 4];
+    b.mass_matrix(&q, &mut mv);
+    let m = nalgebra::Matrix2::new(mv[0], mv[1], mv[2], mv[3]);
+    // Symmetric reduction: L⁻¹ K L⁻ᵀ with M = L Lᵀ.
+    let l = m.cholesky().unwrap().l();
+    let li = l.try_inverse().unwrap();
+    let eig = (li * k * li.transpose()).symmetric_eigen();
+    for mode in 0..2 {
+        let w = eig.eigenvalues[mode].sqrt();
+        let t_pred = 2.0 * PI / w;
+        let v = li.transpose() * eig.eigenvectors.column(mode);
+        let amp = 0.01 / v.amax();
+        let mut st = RigidState {
+            t: 0.0,
+            q: vec![q[0] + amp * v[0], q[1] + amp * v[1]],
+            qdot: vec![0.0, 0.0],
+        };
+        let h = t_pred / 2000.0;
+        let mut integ = BackwardEuler::new(h);
+        let (mut ts, mut xs) = (vec![0.0], vec![st.q[1]]);
+        let (mut ss, mut max_path_err) = (vec![st.q[0]], 0.0f64);
+        while st.t < 5.0 * t_pred {
+            integ.advance(&b, &mut st, h).unwrap();
+            ts.push(st.t);
+            xs.push(st.q[1]);
+            ss.push(st.q[0]);
+            max_path_err = max_path_err.max(path_error(&b, &st.q));
+        }
+        // Measure on the coordinate with the larger modal amplitude.
+        let (x, mean) = if v[1].abs() * 0.05 > v[0].abs() {
+            (&xs, q[1])
+        } else {
+            (&ss, q[0])
+        };
+        let (t_sim, n) = mean_period(&ts, x, mean);
+        let err = (t_sim - t_pred).abs() / t_pred;
+        println!(
+            "sliding swing mode {mode}: s* = {:.2} mm, θ* = {:.4} rad, shape (s, θ) = ({:.3e}, {:.3e}), \
+             T_pred = {:.5} s, T_sim = {:.5} s over {n} periods, error {:.3} %",
+            q[0] * 1e3,
+            q[1],
+            v[0],
+            v[1],
+            t_pred,
+            t_sim,
+            100.0 * err
+        );
+        assert!(err < 0.02, "mode {mode} period error {err}");
+        assert!(max_path_err < 1e-6);
+    }
+}
+
+/// Distance of the condyle from the path curve, |y_C − y₀ − y(z_C − z₀)| (m).
+fn path_error(b: &Mandible, q: &[f64]) -> f64 {
+    let c = b.condyle(q) - b.condyle_rest();
+    (c.y - b.params().path.y(c.z)).abs()
+}
+
+struct Run {
+    opening_mm: Vec<f64>,
+    max_penetration: f64,
+    s_range: (f64, f64),
+    max_path_err: f64,
+    finite: bool,
+    final_state: RigidState,
+}
+
+/// Runs the jaw alone from `start` with per-muscle activation profiles.
+fn run(b: &mut Mandible, start: RigidState, acts: &[(JawMuscle, Profile)], t_end: f64) -> Run {
+    let h = 1e-3;
+    let mut integ = BackwardEuler::new(h);
+    let mut st = start;
+    let mut out = Run {
+        opening_mm: vec![],
+        max_penetration: 0.0,
+        s_range: (f64::INFINITY, f64::NEG_INFINITY),
+        max_path_err: 0.0,
+        finite: true,
+        final_state: st.clone(),
+    };
+    while st.t < t_end - 1e-12 {
+        for (m, p) in acts {
+            b.set_activation(*m, p.at(st.t + h));
+        }
+        integ.advance(b, &mut st, h).unwrap();
+        out.finite &= st.q.iter().chain(&st.qdot).all(|x| x.is_finite());
+        out.opening_mm.push(b.opening_mm(&st.q));
+        out.max_penetration = out.max_penetration.max(b.bite_penetration(&st.q));
+        out.s_range.0 = out.s_range.0.min(st.q[DOF_S]);
+        out.s_range.1 = out.s_range.1.max(st.q[DOF_S]);
+        out.max_path_err = out.max_path_err.max(path_error(b, &st.q));
+    }
+    out.final_state = st;
+    out
+}
+
+fn default_jaw() -> Mandible {
+    Mandible::new(&AnatomyParams::default(), JawParams::default())
+}
+
+/// (c) Released open with the closers on, the jaw closes onto the bite stop and stays there.
+#[test]
+fn closing_jaw_stops_at_occlusion() {
+    let mut b = default_jaw();
+    let start = RigidState {
+        t: 0.0,
+        q: vec![2e-3, 0.2],
+        qdot: vec![0.0, 0.0],
+    };
+    let acts: Vec<_> = CLOSERS
+        .iter()
+        .map(|&m| (m, Profile::constant(0.3)))
+        .collect();
+    let r = run(&mut b, start, &acts, 0.5);
+    let last = *r.opening_mm.last().unwrap();
+    println!(
+        "closing onto the stop: start opening {:.2} mm, final opening {:.4} mm, max penetration {:.4} mm, final q = {:?}",
+        b.opening_mm(&[2e-3, 0.2]),
+        last,
+        r.max_penetration * 1e3,
+        r.final_state.q
+    );
+    assert!(r.finite);
+    assert!(
+        r.max_penetration < 0.1e-3,
+        "penetration {}",
+        r.max_penetration
+    );
+    assert!(last.abs() < 0.3, "final opening {last} mm");
+    assert!(r.final_state.qdot.iter().all(|v| v.abs() < 1e-3));
+    assert!(r.max_path_err < 1e-6);
+}
+
+/// (b, d) Openers at several levels, ramped like the paper (0 → a over 400 ms), held to 1 s.
+#[test]
+fn openers_open_the_jaw_monotonically() {
+    println!("jaw alone, openers (anterior digastric + inferior lateral pterygoid) at a:");
+    println!("  a     opening@0.5s  opening@1.0s  s@1.0s(mm)  θ@1.0s(rad)");
+    let mut prev = f64::NEG_INFINITY;
+    for a in [0.0, 0.05, 0.1, 0.15, 0.2, 0.3, 0.5, 1.0] {
+        let mut b = default_jaw();
+        let start = RigidState::at_rest(&b);
+        let acts: Vec<_> = OPENERS
+            .iter()
+            .map(|&m| (m, Profile(vec![(0.0, 0.0), (0.4, a), (1.0, a)])))
+            .collect();
+        let r = run(&mut b, start, &acts, 1.0);
+        let (o5, o10) = (r.opening_mm[499], *r.opening_mm.last().unwrap());
+        println!(
+            "  {a:.2}  {o5:11.2}  {o10:12.2}  {:10.2}  {:11.4}",
+            r.final_state.q[DOF_S] * 1e3,
+            r.final_state.q[DOF_THETA]
+        );
+        assert!(r.finite);
+        assert!(r.max_path_err < 1e-6);
+        let l = b.params().path.length;
+        assert!(
+            r.s_range.0 > -0.1e-3 && r.s_range.1 < l + 0.1e-3,
+            "{:?}",
+            r.s_range
+        );
+        assert!(o10 > prev, "opening must grow with activation");
+        assert!(o10 <= 50.0, "opening {o10} mm beyond anatomical limits");
+        prev = o10;
+    }
+}
+
+/// (e) Everything at full activation, and the openers at full activation: completes, stays within
+/// anatomical limits, nothing non-finite.
+#[test]
+fn full_activation_stays_anatomical() {
+    let mut b = default_jaw();
+    let start = RigidState::at_rest(&b);
+    let acts: Vec<_> = JawMuscle::ALL
+        .iter()
+        .map(|&m| (m, Profile(vec![(0.0, 0.0), (0.1, 1.0)])))
+        .collect();
+    let r = run(&mut b, start, &acts, 0.5);
+    let o = r
+        .opening_mm
+        .iter()
+        .fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+    println!(
+        "all muscles at 1.0: max opening {o:.2} mm, final {:.2} mm, max penetration {:.3} mm, s range {:.2}..{:.2} mm",
+        r.opening_mm.last().unwrap(),
+        r.max_penetration * 1e3,
+        r.s_range.0 * 1e3,
+        r.s_range.1 * 1e3
+    );
+    assert!(r.finite && o <= 50.0 && r.max_penetration < 0.5e-3);
+
+    let mut b = default_jaw();
+    let start = RigidState::at_rest(&b);
+    let acts: Vec<_> = OPENERS
+        .iter()
+        .map(|&m| (m, Profile(vec![(0.0, 0.0), (0.1, 1.0)])))
+        .collect();
+    let r = run(&mut b, start, &acts, 0.5);
+    let o = r
+        .opening_mm
+        .iter()
+        .fold(f64::NEG_INFINITY, |m, &x| m.max(x));
+    println!(
+        "openers at 1.0 (step): max opening {o:.2} mm, final {:.2} mm, s range {:.2}..{:.2} mm",
+        r.opening_mm.last().unwrap(),
+        r.s_range.0 * 1e3,
+        r.s_range.1 * 1e3
+    );
+    assert!(r.finite && o <= 50.0 && o > 5.0);
+}
