@@ -33,9 +33,12 @@ fn check_forces(b: &Mandible, q: [f64; 2], v: [f64; 2], label: &str) {
         qm[bdof] -= eps;
         let (fp, _, _) = forces(b, &qp, &v);
         let (fm, _, _) = forces(b, &qm, &v);
+        // Q is at most quadratic in q̇, so a large velocity step is exact and avoids round-off
+        // against the large stop forces.
+        let eps_v = 1e-4;
         let (mut vp, mut vm) = (v, v);
-        vp[bdof] += eps;
-        vm[bdof] -= eps;
+        vp[bdof] += eps_v;
+        vm[bdof] -= eps_v;
         let (gp, _, _) = forces(b, &q, &vp);
         let (gm, _, _) = forces(b, &q, &vm);
         for a in 0..2 {
@@ -45,7 +48,7 @@ fn check_forces(b: &Mandible, q: [f64; 2], v: [f64; 2], label: &str) {
                 (fd - an).abs() <= 1e-5 * scale_q + 1e-9,
                 "{label}: dQ{a}/dq{bdof}: analytic {an}, FD {fd}"
             );
-            let fd = (gp[a] - gm[a]) / (2.0 * eps);
+            let fd = (gp[a] - gm[a]) / (2.0 * eps_v);
             let an = kv[a * 2 + bdof];
             assert!(
                 (fd - an).abs() <= 1e-5 * scale_v + 1e-9,
