@@ -87,9 +87,12 @@ impl fmt::Display for AnatomyError {
 
 impl std::error::Error for AnatomyError {}
 
+/// Reads one parameter.
+pub type AnatomyGetter = fn(&AnatomyParams) -> f64;
+
 /// Admissible range of each parameter: (name, getter, min, max). The FMU declares the same
 /// bounds as min/max of its variables.
-pub const ANATOMY_RANGES: &[(&str, fn(&AnatomyParams) -> f64, f64, f64)] = &[
+pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
     ("mouthWidth", |a| a.mouth_width_mm, 35.0, 70.0),
     ("restLipGap", |a| a.rest_lip_gap_mm, 0.5, 8.0),
     ("upperLipHeight", |a| a.upper_lip_height_mm, 12.0, 25.0),

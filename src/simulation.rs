@@ -198,7 +198,7 @@ impl Simulation {
     /// the solver step, halving rejected steps. On failure the state is rolled back to the call's
     /// start and the reason returned.
     pub fn advance(&mut self, dt: f64) -> Result<StepStats, StepFailure> {
-        if !(dt > 0.0) || !dt.is_finite() {
+        if dt.is_nan() || dt <= 0.0 || !dt.is_finite() {
             return Err(StepFailure {
                 reason: format!("step size {dt} is not positive"),
                 last_good_time: self.time,
