@@ -167,7 +167,6 @@ pub struct LipMetricsCalculator {
     triangles: Vec<[usize; 3]>,
     rest_upper_z: f64,
     rest_lower_z: f64,
-    scratch: Vec<(f64, f64)>,
 }
 
 fn max_z(x: &[Vec3], set: &[usize]) -> f64 {
@@ -197,7 +196,6 @@ impl LipMetricsCalculator {
             lower_lip,
             centre_pairs,
             triangles,
-            scratch: Vec::new(),
         }
     }
 
@@ -212,8 +210,8 @@ impl LipMetricsCalculator {
     }
 
     /// Metrics at positions `x` (m). `jaw_opening_mm` is left 0; the caller sets it.
-    pub fn compute(&mut self, x: &[Vec3]) -> LipMetrics {
-        let o = frontal_opening(x, &self.triangles, self.centre(x), &mut self.scratch);
+    pub fn compute(&self, x: &[Vec3]) -> LipMetrics {
+        let o = frontal_opening(x, &self.triangles, self.centre(x), &mut Vec::new());
         LipMetrics {
             upper_protrusion_mm: (max_z(x, &self.upper_lip) - self.rest_upper_z) * 1e3,
             lower_protrusion_mm: (max_z(x, &self.lower_lip) - self.rest_lower_z) * 1e3,
@@ -305,7 +303,7 @@ mod tests {
         let (x, q) = sheet_with_hole(10.0, 3.0);
         let upper: Vec<usize> = (0..x.len()).filter(|&i| x[i].y > 0.0).collect();
         let lower: Vec<usize> = (0..x.len()).filter(|&i| x[i].y < 0.0).collect();
-        let mut m = LipMetricsCalculator::new(&x, upper, lower, vec![(180, 540)], &q);
+        let m = LipMetricsCalculator::new(&x, upper, lower, vec![(180, 540)], &q);
         let moved: Vec<Vec3> = x.iter().map(|p| p + Vec3::new(0.0, 0.0, 0.00337)).collect();
         let r = m.compute(&moved);
         assert!((r.upper_protrusion_mm - 3.37).abs() < 1e-9);

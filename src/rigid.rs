@@ -34,4 +34,7 @@ pub trait RigidBodyDofs: Send {
         dq: &mut [f64],
         dqdot: &mut [f64],
     );
+    /// Sets the body's inputs (for the mandible: the nine jaw-muscle activations in
+    /// [`crate::scene::JawMuscle::ALL`] order). Bodies without inputs ignore it.
+    fn set_inputs(&mut self, _inputs: &[f64]) {}
 }

@@ -456,4 +456,10 @@ impl RigidBodyDofs for Mandible {
             }
         }
     }
+
+    fn set_inputs(&mut self, inputs: &[f64]) {
+        if let Ok(a) = <&[f64; 9]>::try_from(inputs) {
+            self.set_activations(a);
+        }
+    }
 }
