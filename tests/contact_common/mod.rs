@@ -97,42 +97,82 @@ pub fn plane_grid(x: &mut Vec<Vec3>, origin: Vec3, n: usize, h: f64, up: bool) -
 /// Nodes on linear springs to anchors, with external loads, plus one contributor.
 pub struct SpringSystem {
     pub anchors: Vec<Vec3>,
-    /// Spring stiffness per node (N/m); 0 means no spring.
-    pub springs: Vec<f64>,
+    /// Spring stiffness per node and axis (N/m); 0 means no spring.
+    pub springs: Vec<Vec3>,
     pub loads: Vec<Vec3>,
     /// Fixed nodes are not unknowns.
     pub fixed: Vec<bool>,
 }
 
 impl SpringSystem {
-    /// Residual (N) of the free DOFs and the full tangent; returns (‖R‖∞, R, K).
+    /// Spring force on node n (N), acting on the node.
+    pub fn spring_force(&self, x: &[Vec3], n: usize) -> Vec3 {
+        -(x[n] - self.anchors[n]).component_mul(&self.springs[n])
+    }
+
+    /// Residual R = ∂Π/∂x (N) and tangent over all DOFs.
     fn residual(&self, c: &mut dyn ForceContributor, x: &[Vec3]) -> (DVector<f64>, DMatrix<f64>) {
         let (_, sink) = evaluate(c, x);
         let mut r = sink.grad.clone();
         let mut k = sink.hess.clone();
         for n in 0..x.len() {
-            let f = (x[n] - self.anchors[n]) * self.springs[n] - self.loads[n];
+            let f = (x[n] - self.anchors[n]).component_mul(&self.springs[n]) - self.loads[n];
             for a in 0..3 {
                 r[3 * n + a] += f[a];
-                k[(3 * n + a, 3 * n + a)] += self.springs[n];
+                k[(3 * n + a, 3 * n + a)] += self.springs[n][a];
             }
         }
         (r, k)
     }
 
-    /// Newton to ‖R‖ ≤ tol (N) on the free DOFs; returns the iteration count.
+    /// Total potential: contact + springs − loads·x (J).
+    fn energy(&self, c: &mut dyn ForceContributor, x: &[Vec3]) -> f64 {
+        let (e, _) = evaluate(c, x);
+        e + (0..x.len())
+            .map(|n| {
+                let d = x[n] - self.anchors[n];
+                0.5 * d.dot(&d.component_mul(&self.springs[n]))
+                    - self.loads[n].dot(&x[n])
+            })
+            .sum::<f64>()
+    }
+
+    fn free_residual(&self, c: &mut dyn ForceContributor, x: &[Vec3], free: &[usize]) -> f64 {
+        let (r, _) = self.residual(c, x);
+        free.iter().map(|&d| r[d].abs()).fold(0.0, f64::max)
+    }
+
+    /// Newton with a backtracking (Armijo) line search on the total potential, to ‖R‖∞ ≤ tol
+    /// (N) on the free DOFs; returns the iteration count.
     pub fn solve(&self, c: &mut dyn ForceContributor, x: &mut [Vec3], tol: f64) -> usize {
         let free: Vec<usize> = (0..3 * x.len()).filter(|d| !self.fixed[d / 3]).collect();
         for it in 0..60 {
             let (r, k) = self.residual(c, x);
             let rf = DVector::from_iterator(free.len(), free.iter().map(|&d| r[d]));
+            if std::env::var("TRACE").is_ok() {
+                println!("it {it} |R| {:.3e} x0 {:?}", rf.amax(), x[0]);
+            }
             if rf.amax() <= tol {
                 return it;
             }
             let kf = DMatrix::from_fn(free.len(), free.len(), |a, b| k[(free[a], free[b])]);
-            let du = kf.lu().solve(&(-rf)).expect("tangent is singular");
-            for (a, &d) in free.iter().enumerate() {
-                x[d / 3][d % 3] += du[a];
+            let du = kf.lu().solve(&(-&rf)).expect("tangent is singular");
+            let e0 = self.energy(c, x);
+            let slope = rf.dot(&du);
+            let x0 = x.to_vec();
+            let mut alpha = 1.0;
+            for _ in 0..30 {
+                for (a, &d) in free.iter().enumerate() {
+                    x[d / 3][d % 3] = x0[d / 3][d % 3] + alpha * du[a];
+                }
+                // Energy (Armijo) or, once energy differences drown in round-off, the residual.
+                if slope >= 0.0
+                    || self.energy(c, x) <= e0 + 1e-4 * alpha * slope
+                    || self.free_residual(c, x, &free) < 0.5 * rf.amax()
+                {
+                    break;
+                }
+                alpha *= 0.5;
             }
         }
         panic!("Newton did not converge in 60 iterations");
