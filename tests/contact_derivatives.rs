@@ -87,7 +87,10 @@ fn gradient_and_hessian_match_finite_differences_in_full_contact() {
         assert!(e > 0.0);
         worst = (worst.0.max(eg), worst.1.max(eh));
     }
-    println!("worst relative error: gradient {:.2e}, Hessian {:.2e}", worst.0, worst.1);
+    println!(
+        "worst relative error: gradient {:.2e}, Hessian {:.2e}",
+        worst.0, worst.1
+    );
     assert!(worst.0 <= 1e-6, "gradient error {}", worst.0);
     assert!(worst.1 <= 1e-6, "Hessian error {}", worst.1);
 }
@@ -101,7 +104,10 @@ fn gradient_and_hessian_match_finite_differences_in_the_onset_band() {
         let depth = rng.range(-0.4, 0.4) * delta;
         let x = configuration(&mut rng, depth);
         let (_, eg, eh) = fd_errors(&x, 0.0);
-        assert!(eg <= 1e-6 && eh <= 1e-6, "gradient {eg:.2e}, Hessian {eh:.2e}");
+        assert!(
+            eg <= 1e-6 && eh <= 1e-6,
+            "gradient {eg:.2e}, Hessian {eh:.2e}"
+        );
     }
 }
 

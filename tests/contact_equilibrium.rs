@@ -6,7 +6,7 @@ mod contact_common;
 
 use contact_common::{SpringSystem, evaluate, plane_grid};
 use lipjaw::Vec3;
-use lipjaw::contact::{ContactParams, ContactSurface, NodeToSurfaceContact, TwoPassContact};
+use lipjaw::contact::{ContactParams, NodeToSurfaceContact, TwoPassContact};
 use lipjaw::fem::ForceContributor;
 
 const MM: f64 = 1e-3;
@@ -49,20 +49,39 @@ fn node_pressed_on_rigid_plane_carries_the_load_with_small_penetration() {
     sys.loads[0] = Vec3::new(0.0, 0.0, -load);
     sys.fixed[0] = false;
     let area = 16.0 * MM * MM;
-    let mut c = NodeToSurfaceContact::new("plane", vec![0], &[area], &plane, &x, ContactParams::default())
-        .unwrap();
+    let mut c = NodeToSurfaceContact::new(
+        "plane",
+        vec![0],
+        &[area],
+        &plane,
+        &x,
+        ContactParams::default(),
+    )
+    .unwrap();
     let its = augmented_steps(&sys, &mut c, &mut x, 1);
     // Pure penalty, first step: penetration F/(k_s + k_spring) (the onset is passed).
     let k_s = ContactParams::default().penalty * area;
     let first = c.max_penetration(&x);
-    assert!((first - load / (k_s + k_spring)).abs() < 1e-3 * first, "{first}");
+    assert!(
+        (first - load / (k_s + k_spring)).abs() < 1e-3 * first,
+        "{first}"
+    );
     let its2 = augmented_steps(&sys, &mut c, &mut x, 8);
     let pen = c.max_penetration(&x);
     let force = c.normal_forces(&x)[0];
-    println!("Newton its {its:?} {its2:?}; penetration {:.3e} mm; force {force:.6} N", pen / MM);
+    println!(
+        "Newton its {its:?} {its2:?}; penetration {:.3e} mm; force {force:.6} N",
+        pen / MM
+    );
     assert!(pen <= 0.1 * MM, "penetration {pen}");
-    assert!(pen < 0.01 * first, "AL did not reduce penetration: {pen} vs {first}");
-    assert!((force - load).abs() <= 0.01 * load, "contact force {force} vs load {load}");
+    assert!(
+        pen < 0.01 * first,
+        "AL did not reduce penetration: {pen} vs {first}"
+    );
+    assert!(
+        (force - load).abs() <= 0.01 * load,
+        "contact force {force} vs load {load}"
+    );
     // The equilibrium force from the gradient is the same force.
     let (_, sink) = evaluate(&mut c, &x);
     assert!((sink.node_grad(0).z + force).abs() < 1e-9);
@@ -79,7 +98,11 @@ fn node_set_on_spring_supported_surface_balances_forces() {
     let mut x = Vec::new();
     for j in 0..3 {
         for i in 0..3 {
-            x.push(Vec3::new((4.7 + 3.1 * i as f64) * MM, (5.3 + 2.9 * j as f64) * MM, 0.0));
+            x.push(Vec3::new(
+                (4.7 + 3.1 * i as f64) * MM,
+                (5.3 + 2.9 * j as f64) * MM,
+                0.0,
+            ));
         }
     }
     let slaves: Vec<usize> = (0..9).collect();
@@ -97,8 +120,15 @@ fn node_set_on_spring_supported_surface_balances_forces() {
         sys.loads[s] = Vec3::new(0.0, 0.0, -0.05);
     }
     let areas = vec![9.0 * MM * MM; 9];
-    let mut c = NodeToSurfaceContact::new("set", slaves.clone(), &areas, &master, &x, ContactParams::default())
-        .unwrap();
+    let mut c = NodeToSurfaceContact::new(
+        "set",
+        slaves.clone(),
+        &areas,
+        &master,
+        &x,
+        ContactParams::default(),
+    )
+    .unwrap();
     let its = augmented_steps(&sys, &mut c, &mut x, 10);
     println!("Newton its {its:?}");
     let (_, sink) = evaluate(&mut c, &x);
@@ -111,9 +141,15 @@ fn node_set_on_spring_supported_surface_balances_forces() {
     let reaction: f64 = (9..n).map(|m| sys.spring_force(&x, m).z).sum();
     let slave_springs: f64 = slaves.iter().map(|&s| -sys.spring_force(&x, s).z).sum();
     let load = 0.45;
-    assert!((reaction - (load + slave_springs)).abs() <= 0.01 * load, "{reaction}");
+    assert!(
+        (reaction - (load + slave_springs)).abs() <= 0.01 * load,
+        "{reaction}"
+    );
     let contact_force: f64 = c.normal_forces(&x).iter().sum();
-    assert!((contact_force - (load + slave_springs)).abs() <= 0.01 * load, "{contact_force}");
+    assert!(
+        (contact_force - (load + slave_springs)).abs() <= 0.01 * load,
+        "{contact_force}"
+    );
     // Penetration relative to the deformed master.
     let pen = c.max_penetration(&x);
     assert!(pen <= 0.1 * MM, "penetration {pen}");
@@ -126,7 +162,13 @@ fn two_deformable_surfaces_pressed_together_two_pass() {
     let mut x = Vec::new();
     let lower = plane_grid(&mut x, Vec3::zeros(), 4, 4.0 * MM, true);
     let n_lower = x.len();
-    let upper = plane_grid(&mut x, Vec3::new(2.3 * MM, 2.9 * MM, 0.0), 3, 3.5 * MM, false);
+    let upper = plane_grid(
+        &mut x,
+        Vec3::new(2.3 * MM, 2.9 * MM, 0.0),
+        3,
+        3.5 * MM,
+        false,
+    );
     let n = x.len();
     let mut sys = SpringSystem {
         anchors: x.clone(),
@@ -148,13 +190,19 @@ fn two_deformable_surfaces_pressed_together_two_pass() {
     let load = 0.04 * (n - n_lower) as f64;
     let reaction: f64 = (0..n_lower).map(|m| sys.spring_force(&x, m).z).sum();
     let upper_springs: f64 = (n_lower..n).map(|u| -sys.spring_force(&x, u).z).sum();
-    println!("reaction {reaction}, load {load}, own springs {upper_springs}, pen {:.3e} mm", c.max_penetration(&x) / MM);
+    println!(
+        "reaction {reaction}, load {load}, own springs {upper_springs}, pen {:.3e} mm",
+        c.max_penetration(&x) / MM
+    );
     assert!((reaction - (load + upper_springs)).abs() <= 0.01 * load);
     // What the two passes transmit is what the lower springs carry.
     let (pa, pb) = c.passes();
     let transmitted: f64 =
         pa.normal_forces(&x).iter().sum::<f64>() + pb.normal_forces(&x).iter().sum::<f64>();
-    assert!((transmitted - reaction).abs() <= 0.01 * load, "{transmitted} vs {reaction}");
+    assert!(
+        (transmitted - reaction).abs() <= 0.01 * load,
+        "{transmitted} vs {reaction}"
+    );
     assert!(transmitted > 0.9 * load);
     assert!(c.max_penetration(&x) <= 0.1 * MM);
 }
@@ -163,8 +211,15 @@ fn two_deformable_surfaces_pressed_together_two_pass() {
 fn separated_surfaces_exert_no_force() {
     let mut x = vec![Vec3::new(5.0 * MM, 5.0 * MM, 0.05 * MM)];
     let plane = plane_grid(&mut x, Vec3::zeros(), 4, 4.0 * MM, true);
-    let mut c =
-        NodeToSurfaceContact::new("gap", vec![0], &[1e-5], &plane, &x, ContactParams::default()).unwrap();
+    let mut c = NodeToSurfaceContact::new(
+        "gap",
+        vec![0],
+        &[1e-5],
+        &plane,
+        &x,
+        ContactParams::default(),
+    )
+    .unwrap();
     let (e, sink) = evaluate(&mut c, &x);
     assert_eq!(e, 0.0);
     assert_eq!(sink.gradient_writes + sink.hessian_writes, 0);

@@ -116,13 +116,14 @@ fn skew(v: &Vec3) -> Mat3 {
 /// ∂q/∂d = P/|c|, ∂q/∂e_k = −(n ⊗ ∂g/∂e_k + g ∂n/∂e_k + q ⊗ nᵀ∂c/∂e_k)/|c|;
 /// then mapped to node coordinates by the constant linear map z = T y. Returns `None` for a
 /// degenerate triangle.
+#[allow(clippy::needless_range_loop)] // block-index algebra reads clearer with indices
 pub(crate) fn gap_face(s: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> Option<GapDerivatives> {
     let d = s - a;
     let e1 = b - a;
     let e2 = c - a;
     let cv = e1.cross(&e2);
     let cn = cv.norm();
-    if !(cn > f64::MIN_POSITIVE) {
+    if cn.is_nan() || cn <= f64::MIN_POSITIVE {
         return None;
     }
     let n = cv / cn;
@@ -157,7 +158,11 @@ pub(crate) fn gap_face(s: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> Option<GapDeri
     }
     hz[2][1] += sk_q;
     // z = T y with y = (s, a, b, c): d = s − a, e1 = b − a, e2 = c − a.
-    const T: [[f64; 4]; 3] = [[1.0, -1.0, 0.0, 0.0], [0.0, -1.0, 1.0, 0.0], [0.0, -1.0, 0.0, 1.0]];
+    const T: [[f64; 4]; 3] = [
+        [1.0, -1.0, 0.0, 0.0],
+        [0.0, -1.0, 1.0, 0.0],
+        [0.0, -1.0, 0.0, 1.0],
+    ];
     let mut grad = [Vec3::zeros(); 4];
     let mut hess = [[Mat3::zeros(); 4]; 4];
     for (i, gi) in grad.iter_mut().enumerate() {
@@ -210,6 +215,7 @@ pub(crate) fn gap_face(s: &Vec3, a: &Vec3, b: &Vec3, c: &Vec3) -> Option<GapDeri
 /// Hessian of V = ½|r|²: for a vertex BᵀB; for an edge, t is a minimiser, so
 /// ∇²V = BᵀB − w wᵀ/|e|² with w = Bᵀe + (0, −r, r) (value-function rule). Then
 /// ∇|r| = ∇V/|r| and ∇²|r| = (∇²V − ∇|r|∇|r|ᵀ)/|r|. `with_curvature = false` leaves ∇²g at zero.
+#[allow(clippy::needless_range_loop)] // block-index algebra reads clearer with indices
 pub(crate) fn gap_feature(
     r: &Vec3,
     coef: &[f64],
@@ -219,7 +225,11 @@ pub(crate) fn gap_feature(
 ) -> GapDerivatives {
     let n = coef.len();
     let len = r.norm();
-    let sigma = if r.dot(pseudo_normal) <= 0.0 { -1.0 } else { 1.0 };
+    let sigma = if r.dot(pseudo_normal) <= 0.0 {
+        -1.0
+    } else {
+        1.0
+    };
     // Below this length the direction of r is noise; fall back to the pseudo-normal.
     let tiny = 1e-12;
     let (dir, curv) = if len > tiny {

@@ -150,7 +150,10 @@ impl std::fmt::Display for ContactError {
                 write!(f, "{slaves} slave nodes but {areas} tributary areas")
             }
             Self::BadArea { slave, area } => {
-                write!(f, "slave node {slave} has tributary area {area} m² (must be > 0)")
+                write!(
+                    f,
+                    "slave node {slave} has tributary area {area} m² (must be > 0)"
+                )
             }
             Self::NodeOutOfRange { what, index } => {
                 write!(f, "{what} {index} refers to a node outside the node array")

@@ -250,7 +250,10 @@ impl NodeToSurfaceContact {
     pub fn gaps(&self, x: &[Vec3]) -> Vec<Option<f64>> {
         let drift = self.drift(x);
         (0..self.slaves.len())
-            .map(|k| self.evaluate(k, x, drift, false).map(|(d, _)| d.g))
+            .map(|k| {
+                self.evaluate(k, x, drift, false, f64::INFINITY)
+                    .map(|(d, _)| d.g)
+            })
             .collect()
     }
 
@@ -259,7 +262,7 @@ impl NodeToSurfaceContact {
         let drift = self.drift(x);
         (0..self.slaves.len())
             .map(|k| {
-                self.evaluate(k, x, drift, false)
+                self.evaluate(k, x, drift, false, f64::INFINITY)
                     .and_then(|(d, _)| self.law(k, d.g))
                     .map_or(0.0, |(_, phi, _)| self.stiffness[k] * phi)
             })
@@ -291,20 +294,19 @@ impl NodeToSurfaceContact {
     #[inline]
     fn law(&self, k: usize, g: f64) -> Option<(f64, f64, f64)> {
         let kk = self.stiffness[k];
-        contact_law(
-            self.multipliers[k] / kk - g,
-            self.params.onset_width,
-        )
+        contact_law(self.multipliers[k] / kk - g, self.params.onset_width)
     }
 
     /// Closest master feature of slave `k` and the gap with its derivatives; node list (slave
     /// first) in the second value. `drift` bounds the master motion since the last refit.
+    /// Returns `None` early, before any derivative, when the gap is ≥ `g_max`.
     fn evaluate(
         &self,
         k: usize,
         x: &[Vec3],
         drift: f64,
         with_hessian: bool,
+        g_max: f64,
     ) -> Option<(GapDerivatives, [usize; 4])> {
         let p = x[self.slaves[k]];
         let exclude = if self.params.exclude_self {
@@ -331,6 +333,9 @@ impl NodeToSurfaceContact {
         let s = self.slaves[k];
         match cl.feature {
             Feature::Face => {
+                if self.unit_normal(ti, x).dot(&(p - x[gn[0]])) >= g_max {
+                    return None;
+                }
                 let d = gap_face(&p, &x[gn[0]], &x[gn[1]], &x[gn[2]])?;
                 Some((d, [s, gn[0], gn[1], gn[2]]))
             }
@@ -345,13 +350,25 @@ impl NodeToSurfaceContact {
                     _ => 2,
                 };
                 let pn = self.edge_pseudo_normal(ti, edge_k, x);
-                let d = gap_feature(&r, &[1.0, -(1.0 - tpar), -tpar], Some(&e), &pn, with_hessian);
+                if (if r.dot(&pn) <= 0.0 { -cl.dist } else { cl.dist }) >= g_max {
+                    return None;
+                }
+                let d = gap_feature(
+                    &r,
+                    &[1.0, -(1.0 - tpar), -tpar],
+                    Some(&e),
+                    &pn,
+                    with_hessian,
+                );
                 Some((d, [s, gn[i], gn[j], usize::MAX]))
             }
             Feature::Vertex(i) => {
                 let v = t[i as usize];
                 let r = p - vx(v);
                 let pn = self.vertex_pseudo_normal(v, x);
+                if (if r.dot(&pn) <= 0.0 { -cl.dist } else { cl.dist }) >= g_max {
+                    return None;
+                }
                 let d = gap_feature(&r, &[1.0, -1.0], None, &pn, with_hessian);
                 Some((d, [s, gn[i as usize], usize::MAX, usize::MAX]))
             }
@@ -361,7 +378,10 @@ impl NodeToSurfaceContact {
     fn unit_normal(&self, ti: u32, x: &[Vec3]) -> Vec3 {
         let t = self.topo.triangles[ti as usize];
         let [a, b, c] = t.map(|v| x[self.topo.vertex_nodes[v as usize]]);
-        (b - a).cross(&(c - a)).try_normalize(0.0).unwrap_or_else(Vec3::zeros)
+        (b - a)
+            .cross(&(c - a))
+            .try_normalize(0.0)
+            .unwrap_or_else(Vec3::zeros)
     }
 
     /// Edge pseudo-normal: the sum of the unit normals of the (one or two) adjacent triangles.
@@ -421,6 +441,7 @@ impl ForceContributor for NodeToSurfaceContact {
     }
 
     /// Writes every block of the full symmetric Hessian: (i, j) and (j, i) both, i ≠ j.
+    #[allow(clippy::needless_range_loop)] // block-index algebra reads clearer with indices
     fn add_contributions(&mut self, x: &[Vec3], sink: &mut dyn GradientSink) -> f64 {
         self.refit(x);
         self.stats.evaluations += 1;
@@ -429,7 +450,9 @@ impl ForceContributor for NodeToSurfaceContact {
         let mut outside = 0;
         for k in 0..self.slaves.len() {
             self.stats.queries += 1;
-            let Some((d, nodes)) = self.evaluate(k, x, 0.0, true) else {
+            // Forces start at g = λ/k + δ/2; skip the derivatives of anything beyond.
+            let g_max = self.multipliers[k] / self.stiffness[k] + 0.5 * self.params.onset_width;
+            let Some((d, nodes)) = self.evaluate(k, x, 0.0, true, g_max) else {
                 continue;
             };
             let Some((big_phi, phi, dphi)) = self.law(k, d.g) else {
@@ -469,7 +492,7 @@ impl ForceContributor for NodeToSurfaceContact {
         }
         for k in 0..self.slaves.len() {
             let lambda = self
-                .evaluate(k, x, 0.0, false)
+                .evaluate(k, x, 0.0, false, f64::INFINITY)
                 .and_then(|(d, _)| self.law(k, d.g))
                 .map_or(0.0, |(_, phi, _)| self.stiffness[k] * phi);
             self.multipliers[k] = lambda;
@@ -491,7 +514,7 @@ impl ForceContributor for NodeToSurfaceContact {
     fn max_penetration(&self, x: &[Vec3]) -> f64 {
         let drift = self.drift(x);
         (0..self.slaves.len())
-            .filter_map(|k| self.evaluate(k, x, drift, false))
+            .filter_map(|k| self.evaluate(k, x, drift, false, f64::INFINITY))
             .fold(0.0, |m: f64, (d, _)| m.max(-d.g))
     }
 

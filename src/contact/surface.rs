@@ -80,7 +80,8 @@ impl ContactSurface {
                 return Err(ContactError::DegenerateTriangle { triangle: k });
             }
             let c = (rest[t[1]] - rest[t[0]]).cross(&(rest[t[2]] - rest[t[0]]));
-            if !(c.norm() > 0.0) {
+            let area2 = c.norm();
+            if area2.is_nan() || area2 <= 0.0 {
                 return Err(ContactError::DegenerateTriangle { triangle: k });
             }
         }
@@ -139,7 +140,10 @@ impl SurfaceTopology {
                 let (u, w) = (t[k], t[(k + 1) % 3]);
                 let mut found = u32::MAX;
                 let mut count = 0;
-                let (lo, hi) = (offsets[u as usize] as usize, offsets[u as usize + 1] as usize);
+                let (lo, hi) = (
+                    offsets[u as usize] as usize,
+                    offsets[u as usize + 1] as usize,
+                );
                 for &other in &vertex_tris[lo..hi] {
                     if other as usize != ti && triangles[other as usize].contains(&w) {
                         found = other;

@@ -70,7 +70,11 @@ impl Rng {
         lo + (hi - lo) * self.next()
     }
     pub fn vec(&mut self, half: f64) -> Vec3 {
-        Vec3::new(self.range(-half, half), self.range(-half, half), self.range(-half, half))
+        Vec3::new(
+            self.range(-half, half),
+            self.range(-half, half),
+            self.range(-half, half),
+        )
     }
 }
 
@@ -131,8 +135,7 @@ impl SpringSystem {
         e + (0..x.len())
             .map(|n| {
                 let d = x[n] - self.anchors[n];
-                0.5 * d.dot(&d.component_mul(&self.springs[n]))
-                    - self.loads[n].dot(&x[n])
+                0.5 * d.dot(&d.component_mul(&self.springs[n])) - self.loads[n].dot(&x[n])
             })
             .sum::<f64>()
     }
