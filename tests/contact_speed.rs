@@ -12,6 +12,21 @@ use std::time::Instant;
 
 const MM: f64 = 1e-3;
 
+/// Counts heap allocations, to check the step path does not allocate.
+struct CountingAlloc;
+static ALLOCATIONS: std::sync::atomic::AtomicUsize = std::sync::atomic::AtomicUsize::new(0);
+unsafe impl std::alloc::GlobalAlloc for CountingAlloc {
+    unsafe fn alloc(&self, layout: std::alloc::Layout) -> *mut u8 {
+        ALLOCATIONS.fetch_add(1, std::sync::atomic::Ordering::Relaxed);
+        unsafe { std::alloc::System.alloc(layout) }
+    }
+    unsafe fn dealloc(&self, ptr: *mut u8, layout: std::alloc::Layout) {
+        unsafe { std::alloc::System.dealloc(ptr, layout) }
+    }
+}
+#[global_allocator]
+static GLOBAL: CountingAlloc = CountingAlloc;
+
 /// Counts and sums what it receives, like an engine's value refill would touch it.
 struct CountingSink {
     gradients: usize,
@@ -67,6 +82,7 @@ fn add_contributions_time_for_2000_slaves_on_4000_triangles() {
     let mut pairs = Vec::new();
     c.coupling_pairs(&mut pairs);
     let reps = 50;
+    let before = ALLOCATIONS.load(std::sync::atomic::Ordering::Relaxed);
     let mut sink = CountingSink {
         gradients: 0,
         blocks: 0,
@@ -82,6 +98,9 @@ fn add_contributions_time_for_2000_slaves_on_4000_triangles() {
         c.add_contributions(&x, &mut sink);
     }
     let per_call = t.elapsed().as_secs_f64() / reps as f64;
+    let allocations = ALLOCATIONS.load(std::sync::atomic::Ordering::Relaxed) - before;
+    println!("heap allocations in {reps} add_contributions with refit: {allocations}");
+    assert_eq!(allocations, 0);
     // The same without master motion (fixed teeth): no refit.
     let t = Instant::now();
     for _ in 0..reps {
