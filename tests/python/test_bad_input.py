@@ -1,0 +1,152 @@
+"""Bad input gets the documented answer and loses nothing (issue 5, Behaviour)."""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import lipjaw_experiments as lx
+from harness import ERROR, OK, WARNING, Instance, STATUS_NAMES, drive, same_bits
+
+H = lx.COMM_STEP
+INPUTS = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
+TARGET = "OO.upper.D3"
+
+
+def _usable_or_refusing(inst, reference_after):
+    """After a refused call: the next step equals an untouched instance's, or is cleanly refused
+    and a reset brings the instance back."""
+    st = inst.do_step(6 * H, H)
+    if st == OK:
+        assert same_bits(inst.outputs(), reference_after), "the refused call changed the state"
+    else:
+        assert st == ERROR
+        assert inst.call("fmi2Reset") == OK
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.do_step(0.0, H) == OK
+
+
+def _reference(fmu):
+    with Instance(fmu) as ref:
+        ref.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(ref, INPUTS, 0.0, 6)
+        names = sorted(INPUTS)
+        ref.set_real(names, [lx.profile_at(INPUTS[m], 6 * H) for m in names])
+        assert ref.do_step(6 * H, H) == OK
+        return ref.outputs()
+
+
+@pytest.mark.parametrize("bad", [float("nan"), float("inf"), float("-inf")], ids=["nan", "inf", "-inf"])
+def test_non_finite_activation_is_refused(fmu, bad):
+    after = _reference(fmu)
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(inst, INPUTS, 0.0, 6)
+        names = sorted(INPUTS)
+        inst.set_real(names, [lx.profile_at(INPUTS[m], 6 * H) for m in names])
+        st, before = inst.get_real([TARGET])
+        outs = inst.outputs()
+        inst.clear_logs()
+        assert inst.set_real([TARGET], [bad]) == ERROR
+        assert any(TARGET in r.message and r.status == ERROR for r in inst.logs()), inst.log_text()
+        st, now = inst.get_real([TARGET])
+        if st == OK:
+            assert now == before, "the refused value was stored"
+            assert same_bits(inst.outputs(), outs)
+        _usable_or_refusing(inst, after)
+
+
+def test_non_finite_in_a_batch_changes_nothing(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        st = inst.set_real(["OO.upper.D1", "OO.upper.D2"], [0.4, float("nan")])
+        assert st == ERROR
+        assert any("OO.upper.D2" in r.message for r in inst.logs()), inst.log_text()
+        st, v = inst.get_real(["OO.upper.D1"])
+        if st == OK:
+            assert v == [0.0], "a refused batch must not be applied partially"
+
+
+@pytest.mark.parametrize("value,clamped", [(1.5, 1.0), (-0.25, 0.0), (1e300, 1.0)])
+def test_out_of_range_activation_is_clamped_with_warning(fmu, value, clamped):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        inst.clear_logs()
+        assert inst.set_real([TARGET], [value]) == WARNING
+        assert any(TARGET in r.message and r.status == WARNING for r in inst.logs()), inst.log_text()
+        st, v = inst.get_real([TARGET])
+        assert st == OK and v == [clamped]
+        assert inst.do_step(0.0, H) == OK
+
+
+def test_unknown_value_reference_is_error(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        bad = 999_999
+        assert inst.get_real([bad])[0] == ERROR
+        assert inst.set_real([bad], [0.0]) == ERROR
+        assert inst.get_integer([bad])[0] == ERROR
+        assert inst.get_boolean([bad])[0] == ERROR
+        # A Real's reference asked for as Integer is unknown to that type.
+        reals = {v.valueReference for v in fmu.md.modelVariables if v.type == "Real"}
+        ints = {v.valueReference for v in fmu.md.modelVariables if v.type in ("Integer", "Enumeration")}
+        only_real = sorted(reals - ints)
+        if only_real:
+            assert inst.get_integer([only_real[0]])[0] == ERROR
+        assert inst.do_step(0.0, H) == OK, "still usable"
+
+
+# Invalid parameters: each fails at ExitInitializationMode with a message naming it.
+INVALID = [
+    ("material.c10", -1.0),
+    ("material.bulkModulus", 0.0),
+    ("material.density", -1040.0),
+    ("solver.stepSize", 0.0),
+    ("solver.tolerance", -1e-6),
+    (lx.MESH_LEVEL_PARAM, 99),
+]
+
+
+@pytest.mark.parametrize("name,value", INVALID, ids=[n for n, _ in INVALID])
+def test_invalid_parameter_fails_at_exit_initialization(fmu, name, value):
+    if name not in fmu.vars:
+        pytest.fail(f"parameter {name} not in the FMU")
+    with Instance(fmu) as inst:
+        assert inst.setup() == OK
+        st = inst.set_value(name, value)
+        assert st in (OK, WARNING), f"set {name}={value}: {STATUS_NAMES[st]} (expected the check at ExitInitializationMode)"
+        assert inst.call("fmi2EnterInitializationMode") == OK
+        st = inst.call("fmi2ExitInitializationMode")
+        assert st == ERROR, f"{name}={value} accepted: {STATUS_NAMES[st]}"
+        assert any(name in r.message for r in inst.logs()), inst.log_text()
+        # Cleanly refuses: no step; reset brings back a working instance.
+        assert inst.do_step(0.0, H) == ERROR
+        assert inst.call("fmi2Reset") == OK
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.do_step(0.0, H) == OK
+
+
+def test_inconsistent_anatomy_is_named(fmu):
+    """OO rings 6 mm wide do not fit between the lip opening and the face's edge: each value is
+    within its own bounds, the combination is not (the modelDescription crate's example)."""
+    name = "anatomy.ooRingWidth"
+    if name not in fmu.vars:
+        pytest.fail(f"parameter {name} not in the FMU")
+    with Instance(fmu) as inst:
+        inst.setup()
+        assert inst.set_value(name, 6.0) in (OK, WARNING)
+        inst.call("fmi2EnterInitializationMode")
+        st = inst.call("fmi2ExitInitializationMode")
+        assert st == ERROR, f"{name}=6 mm accepted"
+        assert any("anatomy." in r.message for r in inst.logs()), inst.log_text()
+        assert inst.call("fmi2Reset") == OK
+
+
+def test_outputs_never_nan_after_refusals(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        inst.set_real([TARGET], [float("nan")])
+        inst.do_step(0.0, 0.0)
+        for n, v in inst.outputs().items():
+            assert not (isinstance(v, float) and math.isnan(v)), n

@@ -1,0 +1,373 @@
+"""Instantiation, start values, the FMI 2.0 state machine, reset, several instances."""
+
+from __future__ import annotations
+
+import ctypes
+import math
+import shutil
+import threading
+import urllib.parse
+
+import pytest
+
+import lipjaw_experiments as lx
+from harness import (DISCARD, ERROR, OK, STATUS_NAMES, WARNING, Instance, drive, parse_start,
+                     run_isolated, same_bits)
+
+H = lx.COMM_STEP
+RAMP = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
+
+
+def _illegal_logged(inst):
+    return any("illegal call sequence" in r.message.lower() for r in inst.logs())
+
+
+# -- instantiation --------------------------------------------------------------------------
+
+def test_types_platform_and_version(fmu):
+    with Instance(fmu) as inst:
+        assert inst.slave._functions["fmi2GetTypesPlatform"]() == b"default"
+        assert inst.slave._functions["fmi2GetVersion"]() == b"2.0"
+
+
+@pytest.mark.parametrize("guid", ["{00000000-0000-0000-0000-000000000000}", "", None, "wrong"])
+def test_wrong_or_missing_guid_returns_null(fmu, guid):
+    inst = Instance(fmu, guid=guid)
+    try:
+        assert not inst.component, f"instantiate accepted GUID {guid!r}"
+        assert inst.logs(), "no log message for the refused GUID"
+    finally:
+        inst.free()
+
+
+def test_modified_guid_through_fmpy_is_refused(fmu):
+    from fmpy.fmi2 import FMU2Slave
+
+    s = FMU2Slave(guid=fmu.md.guid[:-3] + "ff}", unzipDirectory=str(fmu.dir),
+                  modelIdentifier=fmu.model_identifier)
+    with pytest.raises(Exception, match="Failed to instantiate"):
+        s.instantiate()
+    s.freeLibrary()
+
+
+@pytest.mark.parametrize("name", [None, ""])
+def test_null_or_empty_instance_name_returns_null(fmu, name):
+    inst = Instance(fmu, name=name)
+    try:
+        assert not inst.component
+    finally:
+        inst.free()
+
+
+def test_model_exchange_is_refused(fmu):
+    inst = Instance(fmu)
+    f = inst.slave._functions["fmi2Instantiate"]
+    c = f(b"me", 0, fmu.md.guid.encode(), fmu.resource_uri().encode(), ctypes.byref(inst.callbacks), 0, 0)
+    assert not c, "a CS-only FMU must refuse fmi2ModelExchange"
+    inst.free()
+
+
+def _resource_forms(fmu, tmp_path):
+    spaced = tmp_path / "dir with space%"
+    shutil.copytree(fmu.dir, spaced)
+    (spaced / "resources").mkdir(exist_ok=True)
+    res = (fmu.dir / "resources").resolve()
+    return {
+        "fmpy file:///path (no slash)": (None, res.as_uri()),
+        "file:///path/ (trailing slash)": (None, res.as_uri() + "/"),
+        "file:/path": (None, "file:" + str(res)),
+        "%20 and other escapes": (spaced, (spaced / "resources").as_uri()),
+        "NULL": (None, None),
+    }
+
+
+def test_resource_location_forms(fmu, tmp_path):
+    forms = _resource_forms(fmu, tmp_path)
+    assert "%20" in forms["%20 and other escapes"][1] and "%25" in forms["%20 and other escapes"][1]
+    for label, (libdir, uri) in forms.items():
+        with Instance(fmu, resource_location=uri, library_dir=libdir) as inst:
+            assert inst.component, f"{label}: instantiate returned NULL for {uri!r}\n{inst.log_text()}"
+            inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+            assert inst.do_step(0.0, H) == OK, f"{label}: {inst.log_text()}"
+
+
+def test_null_memory_callbacks(fmu):
+    with Instance(fmu, null_memory=True) as inst:
+        assert inst.component, inst.log_text()
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(inst, RAMP, 0.0, 3)
+        st, s = inst.get_state()
+        assert st == OK
+        st, data = inst.serialize(s)
+        assert st == OK and data
+        assert inst.free_state(s) == OK
+
+
+# -- start values ---------------------------------------------------------------------------
+
+def test_xml_start_values_equal_binary_defaults(fmu):
+    """fmpy sets no start values, so the binary's defaults must be the XML's (FMI.md)."""
+    with Instance(fmu) as inst:
+        inst.initialize()  # nothing set
+        checked = 0
+        for v in fmu.md.modelVariables:
+            want = parse_start(v)
+            st, got = inst.get_value(v.name)
+            assert st == OK, f"get {v.name}: {STATUS_NAMES[st]}"
+            if want is None:
+                continue
+            checked += 1
+            if v.type == "Real":
+                assert got == want or (math.isnan(want) and math.isnan(got)), \
+                    f"{v.name}: binary {got!r} != XML start {want!r}"
+            else:
+                assert got == want, f"{v.name}: binary {got!r} != XML start {want!r}"
+        assert checked > 30
+
+
+def test_outputs_readable_in_initialization_mode(fmu):
+    with Instance(fmu) as inst:
+        assert inst.setup() == OK
+        assert inst.call("fmi2EnterInitializationMode") == OK
+        for n in fmu.names(causality="output"):
+            st, v = inst.get_value(n)
+            assert st == OK, f"{n} in initialisation mode: {STATUS_NAMES[st]}"
+
+
+# -- state machine --------------------------------------------------------------------------
+
+def test_get_in_instantiated_is_illegal(fmu):
+    with Instance(fmu) as inst:
+        st, _ = inst.get_real([lx.METRIC_OUTPUTS["Pu"]])
+        assert st == ERROR
+        assert _illegal_logged(inst), inst.log_text()
+
+
+def test_get_input_in_initialization_mode_is_illegal(fmu):
+    """FMI.md: in initialisation mode only outputs and initial unknowns may be read."""
+    with Instance(fmu) as inst:
+        inst.setup()
+        inst.call("fmi2EnterInitializationMode")
+        st, _ = inst.get_real(["OO.upper.S1"])
+        assert st == ERROR, STATUS_NAMES[st]
+
+
+def test_do_step_before_initialization_is_illegal(fmu):
+    with Instance(fmu) as inst:
+        assert inst.do_step(0.0, H) == ERROR
+        assert _illegal_logged(inst)
+    with Instance(fmu) as inst:
+        inst.setup()
+        inst.call("fmi2EnterInitializationMode")
+        assert inst.do_step(0.0, H) == ERROR
+
+
+def test_init_mode_order(fmu):
+    with Instance(fmu) as inst:
+        assert inst.call("fmi2ExitInitializationMode") == ERROR, "exit without enter"
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.call("fmi2EnterInitializationMode") == ERROR, "enter after init"
+        assert inst.setup() == ERROR, "setupExperiment after init"
+
+
+def test_setting_in_step_complete(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.set_real(["OO.upper.D1"], [0.3]) == OK, "inputs are settable"
+        assert inst.set_real([lx.METRIC_OUTPUTS["Pu"]], [1.0]) == ERROR, "outputs are not"
+        assert inst.set_integer([lx.MESH_LEVEL_PARAM], [1]) == ERROR, "fixed parameters are not"
+        assert inst.set_real(["material.c10"], [3000.0]) == ERROR, "fixed parameters are not"
+        st, v = inst.get_integer([lx.MESH_LEVEL_PARAM])
+        assert v == [0]
+        assert inst.do_step(0.0, H) == OK, "the refused calls must not break the instance"
+
+
+def test_communication_point_must_match(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.do_step(0.1, H) == ERROR, "first step must start at the start time"
+        t = 0.0
+        for _ in range(20):  # accumulate floating drift like importers do
+            assert inst.do_step(t, 0.005) == OK, inst.log_text()
+            t += 0.005
+        assert t != 0.1  # 0.10000000000000003: the FMU must accept the drift
+        assert inst.do_step(t, H) == OK, f"drifted point {t!r} refused\n{inst.log_text()}"
+        t += H
+        assert inst.do_step(t + 0.01, H) == ERROR, "a gap must be refused"
+
+
+def test_non_positive_step_is_error(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.do_step(0.0, 0.0) == ERROR
+        assert inst.do_step(0.0, -H) == ERROR
+        assert inst.do_step(0.0, float("nan")) == ERROR
+        assert inst.do_step(0.0, H) == OK, "refused steps must not advance time"
+
+
+def test_start_time_and_stop_time(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0}, start=0.2, stop=0.21)
+        assert inst.do_step(0.0, H) == ERROR
+        assert inst.do_step(0.2, H) == OK, inst.log_text()
+        assert inst.do_step(0.205, H) == OK, "the last step may end exactly at stop time"
+        assert inst.do_step(0.21, H) == ERROR, "stepping past the stop time"
+
+
+def test_terminate_rules(fmu):
+    with Instance(fmu) as inst:
+        assert inst.call("fmi2Terminate") == ERROR, "terminate from instantiated"
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.do_step(0.0, H) == OK
+        assert inst.call("fmi2Terminate") == OK
+        assert inst.do_step(H, H) == ERROR, "doStep after terminate"
+        assert inst.call("fmi2Terminate") == ERROR, "terminate twice"
+        st, _ = inst.get_real([lx.METRIC_OUTPUTS["Pu"]])
+        assert st == OK, "outputs stay readable after terminate"
+
+
+def test_terminate_after_error_is_clean(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.set_real(["OO.upper.D1"], [float("nan")]) == ERROR
+        assert inst.call("fmi2Terminate") in (OK, ERROR)
+        assert inst.call("fmi2Reset") == OK
+
+
+def test_reset_restores_start_values(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0, "material.c10": 4000.0})
+        drive(inst, RAMP, 0.0, 10)
+        assert inst.call("fmi2Reset") == OK
+        st, _ = inst.get_real([lx.METRIC_OUTPUTS["Pu"]])
+        assert st == ERROR, "after reset the instance is instantiated again"
+        inst.initialize()
+        for v in fmu.md.modelVariables:
+            want = parse_start(v)
+            if want is None:
+                continue
+            st, got = inst.get_value(v.name)
+            assert st == OK and got == want, f"{v.name}: {got!r} after reset, start {want!r}"
+
+
+def test_reset_then_rerun_equals_fresh_instance(fmu):
+    with Instance(fmu) as a:
+        a.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(a, RAMP, 0.0, 6)
+        assert a.call("fmi2Reset") == OK
+        a.initialize({lx.MESH_LEVEL_PARAM: 0})
+        ha = drive(a, RAMP, 0.0, 6)
+    with Instance(fmu) as b:
+        b.initialize({lx.MESH_LEVEL_PARAM: 0})
+        hb = drive(b, RAMP, 0.0, 6)
+    assert all(same_bits(x, y) for x, y in zip(ha, hb))
+
+
+# -- unsupported functions and NULL pointers ------------------------------------------------
+
+def test_unsupported_functions_return_error_and_log(fmu):
+    cs = fmu.md.coSimulation
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        vr = (ctypes.c_uint * 1)(fmu.vr(lx.METRIC_OUTPUTS["Pu"]))
+        vin = (ctypes.c_uint * 1)(fmu.vr("OO.upper.D1"))
+        one = (ctypes.c_double * 1)(1.0)
+        out = (ctypes.c_double * 1)()
+        order = (ctypes.c_int * 1)(1)
+        checks = []
+        if not fmu.md.coSimulation.providesDirectionalDerivative:
+            checks.append(("fmi2GetDirectionalDerivative", (vr, 1, vin, 1, one, out)))
+        if not cs.canInterpolateInputs:
+            checks.append(("fmi2SetRealInputDerivatives", (vin, 1, order, one)))
+        if not cs.maxOutputDerivativeOrder:
+            checks.append(("fmi2GetRealOutputDerivatives", (vr, 1, order, out)))
+        if not cs.canRunAsynchronuously:
+            checks.append(("fmi2CancelStep", ()))
+        for fname, args in checks:
+            inst.clear_logs()
+            st = inst.call(fname, *args)
+            assert st == ERROR, f"{fname}: {STATUS_NAMES[st]}"
+            assert any(r.status == ERROR for r in inst.logs()), f"{fname} logged nothing"
+        assert inst.do_step(0.0, H) == OK, "refused unsupported calls must not break the instance"
+
+
+def test_null_pointers_are_refused_not_crashing(fmu):
+    def body():
+        with Instance(fmu) as inst:
+            f = inst.slave._functions
+            out = (ctypes.c_double * 1)()
+            vr = (ctypes.c_uint * 1)(fmu.vr(lx.METRIC_OUTPUTS["Pu"]))
+            assert f["fmi2GetReal"](None, vr, 1, out) == ERROR
+            assert f["fmi2DoStep"](None, 0.0, H, 1) == ERROR
+            assert f["fmi2SetupExperiment"](None, 0, 0.0, 0.0, 0, 0.0) == ERROR
+            f["fmi2FreeInstance"](None)
+            inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+            assert inst.call("fmi2GetReal", None, 1, out) == ERROR
+            assert inst.call("fmi2GetReal", vr, 1, None) == ERROR
+            assert inst.call("fmi2GetReal", None, 0, None) == OK, "nvr = 0 needs no arrays"
+            assert inst.call("fmi2SetReal", None, 1, None) == ERROR
+            assert inst.call("fmi2GetFMUstate", None) == ERROR
+            assert inst.call("fmi2GetRealStatus", 2, None) == ERROR
+            assert inst.do_step(0.0, H) == OK
+    code = run_isolated(body)
+    assert code == 0, f"child exited with {code} (negative: killed by signal)"
+
+
+# -- several instances ----------------------------------------------------------------------
+
+def _run(fmu, inputs, n, out, key):
+    with Instance(fmu, name=f"inst-{key}") as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        out[key] = drive(inst, inputs, 0.0, n)
+
+
+def test_two_instances_interleaved_are_independent(fmu):
+    a_in = RAMP
+    b_in = {n: lx.paper_ramp(0.5) for n in ["OO.upper.D4", "OO.lower.D4"]}
+    ref = {}
+    _run(fmu, a_in, 8, ref, "a")
+    _run(fmu, b_in, 8, ref, "b")
+    with Instance(fmu, name="a") as a, Instance(fmu, name="b") as b:
+        a.initialize({lx.MESH_LEVEL_PARAM: 0})
+        b.initialize({lx.MESH_LEVEL_PARAM: 0})
+        ha, hb = [], []
+        for k in range(8):
+            ha += drive_one(a, a_in, k)
+            hb += drive_one(b, b_in, k)
+    assert all(same_bits(x, y) for x, y in zip(ha, ref["a"]))
+    assert all(same_bits(x, y) for x, y in zip(hb, ref["b"]))
+
+
+def drive_one(inst, inputs, k):
+    """Step ``k`` of a runner-like drive: inputs at t = k h, then one step."""
+    names = sorted(inputs)
+    t = k * H
+    assert inst.set_real(names, [lx.profile_at(inputs[m], t) for m in names]) == OK
+    assert inst.do_step(t, H) == OK
+    return [inst.outputs()]
+
+
+def test_two_instances_in_two_threads_are_independent(fmu):
+    a_in = RAMP
+    b_in = {n: lx.paper_ramp(1.0) for n in ["OO.upper.M2", "OO.lower.M2"]}
+    ref = {}
+    _run(fmu, a_in, 10, ref, "a")
+    _run(fmu, b_in, 10, ref, "b")
+    got, errors = {}, []
+
+    def worker(inputs, key):
+        try:
+            _run(fmu, inputs, 10, got, key)
+        except BaseException as e:  # surfaced below
+            errors.append(e)
+
+    ts = [threading.Thread(target=worker, args=(a_in, "a")), threading.Thread(target=worker, args=(b_in, "b"))]
+    for t in ts:
+        t.start()
+    for t in ts:
+        t.join(300)
+    assert not errors, errors
+    assert all(same_bits(x, y) for x, y in zip(got["a"], ref["a"]))
+    assert all(same_bits(x, y) for x, y in zip(got["b"], ref["b"]))

@@ -1,0 +1,72 @@
+"""Logging: declared categories, unknown category is an error, '%' stays literal, errors always."""
+
+from __future__ import annotations
+
+import ctypes
+
+import lipjaw_experiments as lx
+from harness import ERROR, OK, Instance, run_isolated
+
+
+def _set_logging(inst, on, cats):
+    arr = (ctypes.c_char_p * max(len(cats), 1))(*[c.encode() for c in cats])
+    return inst.call("fmi2SetDebugLogging", 1 if on else 0, len(cats), arr if cats else None)
+
+
+def test_every_declared_category_is_accepted(fmu):
+    cats = [c.name for c in fmu.md.logCategories]
+    assert cats
+    with Instance(fmu) as inst:
+        for c in cats:
+            assert _set_logging(inst, True, [c]) == OK, c
+        assert _set_logging(inst, True, cats) == OK
+        assert _set_logging(inst, False, []) == OK
+        assert _set_logging(inst, True, []) == OK, "zero categories switches all"
+
+
+def test_unknown_category_is_error(fmu):
+    with Instance(fmu) as inst:
+        assert _set_logging(inst, True, ["noSuchCategory"]) == ERROR
+        assert any("noSuchCategory" in r.message for r in inst.logs()), inst.log_text()
+
+
+def test_percent_in_message_stays_literal(fmu):
+    """The unknown category's name is echoed; printf directives in it must not be expanded."""
+    name = "bogus%d%%x%s"
+
+    def body():
+        with Instance(fmu) as inst:
+            assert _set_logging(inst, True, [name]) == ERROR
+            msgs = [r.message for r in inst.logs()]
+            assert any(name in m for m in msgs), f"'{name}' not literal in {msgs}"
+    assert run_isolated(body) == 0
+
+
+def test_logging_on_produces_messages_with_declared_categories(fmu):
+    cats = {c.name for c in fmu.md.logCategories}
+    with Instance(fmu, logging_on=True) as inst:
+        assert _set_logging(inst, True, []) == OK
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.do_step(0.0, lx.COMM_STEP) == OK
+        recs = inst.logs()
+        assert recs, "logging on, but nothing logged through init and a step"
+        for r in recs:
+            assert r.category in cats, f"message in undeclared category {r.category!r}: {r}"
+            assert r.instance_name == "lipjaw"
+
+
+def test_errors_are_logged_with_logging_off(fmu):
+    with Instance(fmu, logging_on=False) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        quiet = list(inst.logs())
+        st, _ = inst.get_real([999_999])
+        assert st == ERROR
+        new = [r for r in inst.logs() if r not in quiet]
+        assert any(r.status == ERROR for r in new), "an error must be logged even with logging off"
+        assert all(r.status != OK for r in quiet), "debug messages leaked with logging off"
+
+
+def test_component_environment_is_passed_back(fmu):
+    with Instance(fmu) as inst:
+        inst.get_real([999_999])  # forces an error message
+        assert inst.logs() and all(r.env == inst.env_id for r in inst.logs())

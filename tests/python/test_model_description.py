@@ -1,0 +1,198 @@
+"""modelDescription.xml: variables of issue 5, legal attribute triples, units, structure, metadata."""
+
+from __future__ import annotations
+
+import re
+import xml.etree.ElementTree as ET
+import zipfile
+
+import pytest
+
+import lipjaw_experiments as lx
+
+
+@pytest.fixture(scope="module")
+def root(fmu_file):
+    with zipfile.ZipFile(fmu_file) as z:
+        return ET.fromstring(z.read("modelDescription.xml"))
+
+
+def _svs(root):
+    return root.find("ModelVariables").findall("ScalarVariable")
+
+
+def test_inputs_of_issue_5(fmu):
+    expected = lx.all_oo_inputs() + list(lx.JAW_MUSCLES)
+    for name in expected:
+        v = fmu.vars.get(name)
+        assert v is not None, f"input {name} missing"
+        assert (v.type, v.causality, v.variability) == ("Real", "input", "continuous"), name
+        assert float(v.start) == 0.0 and float(v.min) == 0.0 and float(v.max) == 1.0, name
+    assert sorted(fmu.names(causality="input")) == sorted(expected)
+
+
+def test_outputs_of_issue_5(fmu):
+    for name in lx.METRIC_OUTPUTS.values():
+        v = fmu.vars[name]
+        assert v.type == "Real" and v.causality == "output", name
+    assert fmu.vars["lips.openingArea"].unit is not None
+    assert fmu.vars[lx.CLOSED_OUTPUT].type == "Boolean"
+    assert fmu.vars[lx.JAW_OPENING_OUTPUT].causality == "output"
+
+
+def test_scene_and_mesh_parameters(fmu):
+    assert fmu.vars[lx.SCENE_JAW_PARAM].type == "Boolean"
+    assert fmu.vars[lx.SCENE_JAW_PARAM].causality == "parameter"
+    assert fmu.vars[lx.MESH_LEVEL_PARAM].type == "Integer"
+    assert fmu.vars[lx.MESH_LEVEL_PARAM].causality == "parameter"
+
+
+# FMI 2.0 §2.2.7 table of legal (causality, variability) pairs and the allowed initial values.
+LEGAL = {
+    ("parameter", "fixed"): {"exact"}, ("parameter", "tunable"): {"exact"},
+    ("calculatedParameter", "fixed"): {"approx", "calculated"},
+    ("calculatedParameter", "tunable"): {"approx", "calculated"},
+    ("input", "discrete"): {None}, ("input", "continuous"): {None},
+    ("output", "constant"): {"exact"}, ("output", "discrete"): {"exact", "approx", "calculated"},
+    ("output", "continuous"): {"exact", "approx", "calculated"},
+    ("local", "constant"): {"exact"}, ("local", "fixed"): {"approx", "calculated"},
+    ("local", "tunable"): {"approx", "calculated"},
+    ("local", "discrete"): {"exact", "approx", "calculated"},
+    ("local", "continuous"): {"exact", "approx", "calculated"},
+    ("independent", "continuous"): {None},
+}
+DEFAULT_INITIAL = {("output", "discrete"): "calculated", ("output", "continuous"): "calculated",
+                   ("calculatedParameter", "fixed"): "calculated",
+                   ("calculatedParameter", "tunable"): "calculated",
+                   ("parameter", "fixed"): "exact", ("parameter", "tunable"): "exact",
+                   ("output", "constant"): "exact", ("local", "constant"): "exact"}
+
+
+def test_legal_triples_and_start_values(root):
+    for sv in _svs(root):
+        name = sv.get("name")
+        c = sv.get("causality", "local")
+        var = sv.get("variability", "continuous")
+        assert (c, var) in LEGAL, f"{name}: illegal causality/variability {c}/{var}"
+        init = sv.get("initial")
+        assert init in LEGAL[(c, var)] | ({None} if (c, var) in DEFAULT_INITIAL else set()), \
+            f"{name}: initial={init} illegal for {c}/{var}"
+        init = init or DEFAULT_INITIAL.get((c, var))
+        typ = [e for e in sv if e.tag in ("Real", "Integer", "Boolean", "String", "Enumeration")]
+        assert len(typ) == 1, name
+        has_start = typ[0].get("start") is not None
+        needs = c in ("input", "parameter") or init in ("exact", "approx") or var == "constant"
+        assert has_start == needs, f"{name}: start {'missing' if needs else 'not allowed'} ({c}/{var}/{init})"
+
+
+def test_units_defined_and_display_units_belong(root):
+    units = {}
+    for u in root.find("UnitDefinitions") or []:
+        assert u.find("BaseUnit") is not None, f"unit {u.get('name')} has no BaseUnit"
+        units[u.get("name")] = {d.get("name") for d in u.findall("DisplayUnit")}
+    for sv in _svs(root):
+        r = sv.find("Real")
+        if r is None:
+            continue
+        unit, disp = r.get("unit"), r.get("displayUnit")
+        if unit is not None:
+            assert unit in units, f"{sv.get('name')}: unit {unit} not in UnitDefinitions"
+        if disp is not None:
+            assert unit is not None and disp in units[unit], \
+                f"{sv.get('name')}: displayUnit {disp} does not belong to {unit}"
+
+
+def test_physical_quantities_have_units(root):
+    for sv in _svs(root):
+        n = sv.get("name")
+        r = sv.find("Real")
+        if r is None:
+            continue
+        if n.startswith(("lips.opening", "lips.upper", "lips.lower", "jaw.opening")) or \
+                n in ("material.c10", "material.bulkModulus", "material.density", "solver.stepSize"):
+            assert r.get("unit"), f"{n} has no unit"
+
+
+def test_min_max_nominal_are_consistent(root):
+    for sv in _svs(root):
+        for t in sv:
+            mn, mx, st = t.get("min"), t.get("max"), t.get("start")
+            if mn is not None and mx is not None:
+                assert float(mn) <= float(mx), sv.get("name")
+            if st is not None and t.tag in ("Real", "Integer"):
+                if mn is not None:
+                    assert float(st) >= float(mn), f"{sv.get('name')}: start < min"
+                if mx is not None:
+                    assert float(st) <= float(mx), f"{sv.get('name')}: start > max"
+            if t.get("nominal") is not None:
+                assert float(t.get("nominal")) > 0, sv.get("name")
+
+
+def test_model_structure(root):
+    svs = _svs(root)
+    ms = root.find("ModelStructure")
+    outputs = [int(u.get("index")) for u in ms.find("Outputs")]
+    expect = [i + 1 for i, sv in enumerate(svs) if sv.get("causality") == "output"]
+    assert outputs == expect, "Outputs must list exactly the outputs, in order, 1-based"
+    iu = ms.find("InitialUnknowns")
+    got = sorted(int(u.get("index")) for u in (iu if iu is not None else []))
+    want = []
+    for i, sv in enumerate(svs):
+        c, init = sv.get("causality", "local"), sv.get("initial")
+        var = sv.get("variability", "continuous")
+        init = init or DEFAULT_INITIAL.get((c, var))
+        if (c == "output" and init in ("approx", "calculated")) or \
+                (c == "calculatedParameter" and init in ("approx", "calculated")):
+            want.append(i + 1)
+    assert got == want, "InitialUnknowns: outputs with initial approx/calculated and calculated parameters"
+    for u in list(ms.find("Outputs")) + list(iu if iu is not None else []):
+        deps = u.get("dependencies")
+        if deps:
+            for d in deps.split():
+                assert 1 <= int(d) <= len(svs)
+
+
+def test_metadata(root):
+    for attr in ["fmiVersion", "modelName", "guid", "description", "author", "version", "license",
+                 "generationTool", "generationDateAndTime", "variableNamingConvention"]:
+        assert root.get(attr), f"{attr} missing"
+    assert root.get("fmiVersion") == "2.0"
+    assert re.fullmatch(r"\d{4}-\d\d-\d\dT\d\d:\d\d:\d\dZ", root.get("generationDateAndTime"))
+    assert re.fullmatch(r"\{?[0-9a-fA-F-]{32,36}\}?", root.get("guid")), root.get("guid")
+    for sv in _svs(root):
+        assert sv.get("description"), f"{sv.get('name')} has no description"
+
+
+def test_default_experiment(root):
+    de = root.find("DefaultExperiment")
+    assert de is not None
+    assert float(de.get("startTime")) == 0.0
+    assert float(de.get("stopTime")) == lx.DURATION
+    assert float(de.get("stepSize")) == lx.COMM_STEP
+
+
+def test_capability_flags(root):
+    cs = root.find("CoSimulation")
+    assert cs.get("modelIdentifier") == "LipJaw"
+    for flag in ["canHandleVariableCommunicationStepSize", "canGetAndSetFMUstate",
+                 "canSerializeFMUstate", "canNotUseMemoryManagementFunctions"]:
+        assert cs.get(flag) == "true", f"{flag} must be true (issue 5)"
+    # Claimed only if they work: these are not implemented (the tests of unsupported functions
+    # check they return fmi2Error).
+    assert cs.get("canRunAsynchronuously", "false") == "false"
+    assert cs.get("needsExecutionTool", "false") == "false"
+
+
+def test_log_categories_declared(root):
+    cats = [c.get("name") for c in root.find("LogCategories") or []]
+    assert cats, "no LogCategories"
+    assert len(set(cats)) == len(cats)
+
+
+def test_value_references_unique_per_type(root):
+    seen = set()
+    for sv in _svs(root):
+        t = [e.tag for e in sv if e.tag in ("Real", "Integer", "Boolean", "String", "Enumeration")][0]
+        key = ("Integer" if t == "Enumeration" else t, int(sv.get("valueReference")))
+        assert key not in seen, f"value reference {key} used twice ({sv.get('name')})"
+        seen.add(key)

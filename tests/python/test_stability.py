@@ -1,0 +1,143 @@
+"""A quick subset of issue 7 §2 through the FMU, and fmi2Discard with the last successful time.
+
+Each case completes, or returns fmi2Discard cleanly: the state stays at the last communication
+point (outputs unchanged, fmi2LastSuccessfulTime truthful), a saved FMU state restores, and the
+instance can go on with smaller steps. Outputs are finite and physically bounded throughout.
+"""
+
+from __future__ import annotations
+
+import math
+
+import pytest
+
+import lipjaw_experiments as lx
+from harness import DISCARD, ERROR, LAST_SUCCESSFUL_TIME, OK, TERMINATED, STATUS_NAMES, Instance, same_bits
+
+H = lx.COMM_STEP
+
+
+def _bounded(outs: dict, where: str):
+    for k, v in outs.items():
+        if isinstance(v, float):
+            assert math.isfinite(v), f"{where}: {k}={v}"
+    assert abs(outs[lx.METRIC_OUTPUTS["Pu"]]) < 40 and abs(outs[lx.METRIC_OUTPUTS["Pl"]]) < 40, where
+    assert 0 <= outs[lx.METRIC_OUTPUTS["W"]] < 100, where
+    assert 0 <= outs[lx.METRIC_OUTPUTS["H"]] < 80, where
+    assert 0 <= outs[lx.METRIC_OUTPUTS["A"]] < 5000, where
+    if lx.JAW_OPENING_OUTPUT in outs:
+        assert -10 < outs[lx.JAW_OPENING_OUTPUT] < 60, where
+    vc = outs.get("diagnostics.maxVolumeChange")
+    if vc is not None:
+        assert 0 <= vc < 1.0, f"{where}: |J-1| = {vc}: an inverted or collapsed element was accepted"
+
+
+def _step_or_discard(inst: Instance, t: float, h: float) -> int:
+    """One doStep; on Discard checks the rollback contract. Returns the status."""
+    st0, saved = inst.get_state()
+    assert st0 == OK
+    before = inst.outputs()
+    st = inst.do_step(t, h)
+    assert st in (OK, DISCARD), f"doStep({t}, {h}): {STATUS_NAMES[st]}\n{inst.log_text()}"
+    if st == DISCARD:
+        assert any(r.status in (DISCARD, 1, ERROR) for r in inst.logs()), "discard without a logged reason"
+        s, last = inst.real_status(LAST_SUCCESSFUL_TIME)
+        assert s == OK and math.isclose(last, t, abs_tol=1e-12), f"last successful time {last}, expected {t}"
+        s, term = inst.boolean_status(TERMINATED)
+        assert s == OK
+        after = inst.outputs()
+        assert same_bits(after, before), "fmi2Discard must leave the state at the last good point"
+        _bounded(after, f"after discard at t={t}")
+        assert inst.set_state(saved) == OK, "the saved state must restore after a discard"
+        assert same_bits(inst.outputs(), before)
+        if not term:
+            # Smaller steps may go on (or discard again, cleanly).
+            st2 = inst.do_step(t, h / 64)
+            assert st2 in (OK, DISCARD), STATUS_NAMES[st2]
+    else:
+        _bounded(inst.outputs(), f"t={t + h}")
+    inst.free_state(saved)
+    return st
+
+
+def _set_all(inst, names, value):
+    assert inst.set_real(names, [value] * len(names)) == OK
+
+
+@pytest.mark.parametrize("jaw", [False, True], ids=["jaw-at-rest", "dynamic-jaw"])
+def test_step_input_0_to_1_in_one_communication_step(fmu, level, jaw):
+    sets = lx.upper_lower_all_layers(3, 2)
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: level, lx.SCENE_JAW_PARAM: jaw})
+        t = 0.0
+        for k in range(40):
+            if k == 2:
+                _set_all(inst, sets, 1.0)
+                if jaw:
+                    _set_all(inst, list(lx.JAW_OPENERS), 1.0)
+            if _step_or_discard(inst, t, H) == DISCARD:
+                break
+            t = (k + 1) * H
+
+
+def test_one_do_step_of_the_whole_run(fmu, level):
+    sets = lx.upper_lower_all_layers(3, 2)
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: level})
+        _set_all(inst, sets, 0.5)
+        st = _step_or_discard(inst, 0.0, lx.DURATION)
+        if st == OK:
+            s, last = inst.real_status(LAST_SUCCESSFUL_TIME)
+            assert s == OK and math.isclose(last, lx.DURATION)
+            d = inst.outputs().get("diagnostics.internalSteps")
+            if d is not None:
+                # Internal steps no larger than solver.stepSize.
+                st, (h_int,) = inst.get_real(["solver.stepSize"])
+                assert d >= math.floor(lx.DURATION / h_int - 1e-9), f"{d} internal steps of at most {h_int}s"
+
+
+@pytest.mark.parametrize("jaw", [False, True], ids=["all-OO", "all-OO-and-jaw-muscles"])
+def test_every_muscle_at_full_activation(fmu, level, jaw):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: level, lx.SCENE_JAW_PARAM: jaw})
+        _set_all(inst, lx.all_oo_inputs(), 1.0)
+        if jaw:
+            _set_all(inst, list(lx.JAW_MUSCLES), 1.0)
+        for k in range(int(round(lx.DURATION / H))):
+            if _step_or_discard(inst, k * H, H) == DISCARD:
+                break
+
+
+# Ways to make a step fail, tried in turn until one does: the solver allowed no sub-stepping and
+# one Newton iteration, a stiff material, full activation and one huge step.
+PROVOCATIONS = [
+    {"solver.maxSubstepDepth": 0, "solver.maxNewtonIterations": 1, "solver.fullNewton": True,
+     "solver.tolerance": 1e-14, "solver.stepSize": 0.5, "material.bulkModulus": 1e9},
+    {"solver.maxNewtonIterations": 1, "solver.fullNewton": True, "solver.tolerance": 1e-14,
+     "solver.stepSize": 0.5, "material.c10": 2.5e5, "material.bulkModulus": 1e10},
+    {"solver.stepSize": 0.5, "material.bulkModulus": 1e10, "material.sigmaMax": 1e7},
+]
+
+
+def test_discard_reports_last_successful_time(fmu, level):
+    tried = []
+    for prov in PROVOCATIONS:
+        params = {k: v for k, v in prov.items() if k in fmu.vars}
+        v = {}
+        for k, val in params.items():  # keep within declared bounds, or the init would fail
+            var = fmu.vars[k]
+            if var.max is not None and float(val) > float(var.max):
+                val = type(val)(float(var.max)) if not isinstance(val, bool) else val
+            if var.min is not None and not isinstance(val, bool) and float(val) < float(var.min):
+                val = type(val)(float(var.min))
+            v[k] = val
+        tried.append(v)
+        with Instance(fmu) as inst:
+            inst.initialize({lx.MESH_LEVEL_PARAM: level, **v})
+            assert inst.do_step(0.0, H) == OK, inst.log_text()  # a good point to roll back to
+            _set_all(inst, lx.all_oo_inputs(), 1.0)
+            st = _step_or_discard(inst, H, lx.DURATION - H)
+            if st == DISCARD:
+                return
+    pytest.skip(f"no way found yet to force a failing step (tried {tried}); the discard "
+                "contract is checked whenever a stability case discards")

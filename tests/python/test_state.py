@@ -1,0 +1,97 @@
+"""FMU state: get/set continues bit-for-bit; serialisation round-trips across instances."""
+
+from __future__ import annotations
+
+import pytest
+
+import lipjaw_experiments as lx
+from harness import ERROR, OK, Instance, drive, same_bits
+
+H = lx.COMM_STEP
+# Inputs that change over the continuation so that a stale input or time would show.
+INPUTS = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
+N0, N1 = 12, 12
+
+
+def test_get_set_state_continues_bit_for_bit(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(inst, INPUTS, 0.0, N0)
+        st, s = inst.get_state()
+        assert st == OK and s.value, inst.log_text()
+        first = drive(inst, INPUTS, N0 * H, N1)
+        assert inst.set_state(s) == OK
+        second = drive(inst, INPUTS, N0 * H, N1)
+        assert inst.free_state(s) == OK
+    for k, (a, b) in enumerate(zip(first, second)):
+        assert same_bits(a, b), f"step {k} after restore differs: {a} vs {b}"
+
+
+def test_get_state_twice_updates_in_place(fmu):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        st, s = inst.get_state()
+        assert st == OK
+        before = inst.outputs()
+        drive(inst, INPUTS, 0.0, 4)
+        # FMI 2.0: passing an existing state overwrites it.
+        assert inst.call("fmi2GetFMUstate", __import__("ctypes").byref(s)) == OK
+        after = inst.outputs()
+        drive(inst, INPUTS, 4 * H, 2)
+        assert inst.set_state(s) == OK
+        assert same_bits(inst.outputs(), after)
+        assert inst.free_state(s) == OK
+        assert before.keys() == after.keys()
+
+
+def test_serialized_state_restores_in_another_instance(fmu):
+    with Instance(fmu) as a:
+        a.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(a, INPUTS, 0.0, N0)
+        st, s = a.get_state()
+        assert st == OK
+        st, data = a.serialize(s)
+        assert st == OK and len(data) > 0
+        first = drive(a, INPUTS, N0 * H, N1)
+        a.free_state(s)
+    with Instance(fmu) as b:
+        b.initialize({lx.MESH_LEVEL_PARAM: 0})
+        st, s2 = b.deserialize(data)
+        assert st == OK, b.log_text()
+        assert b.set_state(s2) == OK, b.log_text()
+        second = drive(b, INPUTS, N0 * H, N1)
+        st, again = b.serialize(s2)
+        assert st == OK and again == data, "serialise(deserialise(x)) must be x"
+        b.free_state(s2)
+    for k, (x, y) in enumerate(zip(first, second)):
+        assert same_bits(x, y), f"step {k} after deserialise differs"
+
+
+@pytest.mark.parametrize("kind", ["garbage", "truncated", "empty"])
+def test_bad_serialized_state_is_refused(fmu, kind):
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        st, s = inst.get_state()
+        st, data = inst.serialize(s)
+        bad = {"garbage": b"\x5a" * len(data), "truncated": data[: len(data) // 2],
+               "empty": b""}[kind]
+        st, s2 = inst.deserialize(bad)
+        assert st == ERROR, f"{kind} state accepted"
+        assert inst.logs(), "refusal not logged"
+        assert inst.do_step(0.0, H) == OK, "the instance stays usable"
+        inst.free_state(s)
+
+
+def test_state_of_another_scene_is_refused(fmu):
+    """A state from a different mesh level cannot fit this instance: refuse, do not corrupt."""
+    with Instance(fmu) as a:
+        a.initialize({lx.MESH_LEVEL_PARAM: 0})
+        st, s = a.get_state()
+        st, data = a.serialize(s)
+        a.free_state(s)
+    with Instance(fmu) as b:
+        b.initialize({lx.MESH_LEVEL_PARAM: 1})
+        st, s2 = b.deserialize(data)
+        if st == OK:
+            assert b.set_state(s2) == ERROR, "a level-0 state was applied to a level-1 instance"
+        assert b.do_step(0.0, H) == OK
