@@ -17,7 +17,9 @@ from harness import FMI2_CS_FUNCTIONS
 
 
 def test_fmpy_validate_finds_no_problem(fmu_file):
-    problems = fmpy.validate_fmu(str(fmu_file))
+    from fmpy.validation import validate_fmu
+
+    problems = validate_fmu(str(fmu_file))
     assert problems == [], "\n".join(problems)
 
 
@@ -28,9 +30,11 @@ def test_fmu_manipulation_toolbox_check_passes(fmu_file):
                        timeout=300)
     out = p.stdout + p.stderr
     assert p.returncode == 0, out
-    # fmutool prints its findings and still exits 0 on some of them: look for error lines.
-    bad = [ln for ln in out.splitlines() if re.search(r"\b(ERROR|Error|error)\b", ln)]
+    # fmutool prints "LEVEL | message" lines and exits 0 even when it finds problems.
+    bad = [ln for ln in out.splitlines()
+           if re.match(r"\s*(ERROR|WARNING|CRITICAL|FATAL)\b", ln)]
     assert not bad, out
+    assert "compliant with FMI-2.0" in out and "No semantic error" in out, out
 
 
 def _infos(fmu_file):

@@ -70,7 +70,7 @@ def test_non_finite_in_a_batch_changes_nothing(fmu):
 
 @pytest.mark.parametrize("value,clamped", [(1.5, 1.0), (-0.25, 0.0), (1e300, 1.0)])
 def test_out_of_range_activation_is_clamped_with_warning(fmu, value, clamped):
-    with Instance(fmu) as inst:
+    with Instance(fmu, logging_on=True) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0})
         inst.clear_logs()
         assert inst.set_real([TARGET], [value]) == WARNING

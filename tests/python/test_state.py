@@ -82,16 +82,22 @@ def test_bad_serialized_state_is_refused(fmu, kind):
         inst.free_state(s)
 
 
-def test_state_of_another_scene_is_refused(fmu):
-    """A state from a different mesh level cannot fit this instance: refuse, do not corrupt."""
+def test_state_of_another_mesh_level(fmu):
+    """A level-0 state given to a level-1 instance is refused, or it turns the instance into the
+    level-0 one exactly (a state is the whole FMU state, parameters included): never a mixture."""
     with Instance(fmu) as a:
         a.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(a, INPUTS, 0.0, 4)
         st, s = a.get_state()
         st, data = a.serialize(s)
         a.free_state(s)
+        ref = drive(a, INPUTS, 4 * H, 4)
     with Instance(fmu) as b:
         b.initialize({lx.MESH_LEVEL_PARAM: 1})
         st, s2 = b.deserialize(data)
-        if st == OK:
-            assert b.set_state(s2) == ERROR, "a level-0 state was applied to a level-1 instance"
-        assert b.do_step(0.0, H) == OK
+        if st == OK and b.set_state(s2) == OK:
+            assert b.get_integer([lx.MESH_LEVEL_PARAM]) == (OK, [0])
+            got = drive(b, INPUTS, 4 * H, 4)
+            assert all(same_bits(x, y) for x, y in zip(got, ref)), "restored state is a mixture"
+        else:
+            assert b.do_step(0.0, H) == OK, "after refusing, the instance goes on as before"
