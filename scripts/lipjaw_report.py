@@ -190,7 +190,13 @@ def figures(runs: list, paper: dict, out: pathlib.Path) -> list[str]:
                               lw=2, label=f"LipJaw 500 ms: W {w:.1f}, H {h:.1f}, A {r.final.get('A', 0):.1f}"))
         axf.add_patch(Ellipse((0, 0), ref["W"], ref["H"], fill=False, color="0.5", ls="--",
                               label=f"paper: W {ref['W']:.1f}, H {ref['H']:.1f}, A {ref['A']:.1f}"))
-        axf.plot([0], [0], "k+", label="rest: closed/at rest (0, 0)")
+        w0 = r.history.get(lx.METRIC_OUTPUTS["W"], [0.0])[0]
+        h0 = r.history.get(lx.METRIC_OUTPUTS["H"], [0.0])[0]
+        if w0 > 0 and h0 > 0:
+            axf.add_patch(Ellipse((0, 0), w0, h0, fill=False, color="k", lw=1,
+                                  label=f"LipJaw rest: W {w0:.1f}, H {h0:.1f}"))
+        else:
+            axf.plot([0], [0], "k+", label="LipJaw rest: no opening")
         lim = max(30.0, w, ref["W"]) * 0.6
         axf.set_xlim(-lim, lim)
         axf.set_ylim(-lim / 2, lim / 2)

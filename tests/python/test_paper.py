@@ -27,7 +27,7 @@ CLOSED_EPS = 1e-9
 
 def finding(fid: str, *values):
     """A pytest.param for finding ``fid``: xfail(strict) when it is a known disagreement."""
-    marks = []
+    marks = [pytest.mark.finding]
     if fid in KNOWN_DISAGREEMENTS:
         marks.append(pytest.mark.xfail(strict=True, reason=f"{fid}: {KNOWN_DISAGREEMENTS[fid]}"))
     return pytest.param(fid, *values, id=fid, marks=marks)
