@@ -1,0 +1,1055 @@
+//! The one table of FMU variables.
+//!
+//! Every fact about a variable (name, value reference, type, causality, variability, initial,
+//! start, bounds, unit, description) lives here, and so does the variable's *binding*: what it
+//! means to the library (an OO set, a jaw muscle, a field of [`SimulationConfig`], a metric).
+//! The XML writer, the documentation, the GUID and the binary all read this table, so they cannot
+//! disagree.
+//!
+//! Start values of parameters are read from [`SimulationConfig::default`], so the XML start values
+//! equal the binary's built-in defaults by construction.
+//!
+//! # Value references
+//! Fixed blocks; a variable's reference never changes once released (SSP files and scripts bind
+//! to them). A test pins the complete list.
+//!
+//! | block | variables |
+//! |---|---|
+//! | 1000 + i | OO inputs, i = position in [`OoSet::all`] |
+//! | 1100 + i | jaw inputs, i = position in [`JawMuscle::ALL`] |
+//! | 2000 + i | lip and jaw outputs ([`Output::METRICS`]) |
+//! | 2100 + i | solver diagnostics ([`Output::DIAGNOSTICS`]) |
+//! | 3000 + i | scene switches |
+//! | 3010 | `mesh.level` |
+//! | 3100 + i | anatomy, i = position in [`ANATOMY_RANGES`] |
+//! | 3200 + i | material and damping ([`Parameter::MATERIAL`]) |
+//! | 3300 + i | solver settings ([`Parameter::SOLVER`]) |
+
+use lipjaw::anatomy::{ANATOMY_RANGES, AnatomyParams};
+use lipjaw::config::{IntegrationMode, MeshLevel, SimulationConfig};
+use lipjaw::metrics::LipMetrics;
+use lipjaw::scene::{JawMuscle, OoSet};
+use lipjaw::simulation::StepStats;
+use std::collections::HashMap;
+use std::fmt;
+use std::sync::OnceLock;
+
+/// First value reference of the OO activation inputs.
+pub const VR_OO_BASE: u32 = 1000;
+/// First value reference of the jaw muscle activation inputs.
+pub const VR_JAW_BASE: u32 = 1100;
+/// First value reference of the lip and jaw metrics.
+pub const VR_METRICS_BASE: u32 = 2000;
+/// First value reference of the solver diagnostics.
+pub const VR_DIAGNOSTICS_BASE: u32 = 2100;
+/// First value reference of the scene switches.
+pub const VR_SCENE_BASE: u32 = 3000;
+/// Value reference of `mesh.level`.
+pub const VR_MESH_LEVEL: u32 = 3010;
+/// First value reference of the anatomy parameters.
+pub const VR_ANATOMY_BASE: u32 = 3100;
+/// First value reference of the material and damping parameters.
+pub const VR_MATERIAL_BASE: u32 = 3200;
+/// First value reference of the solver settings.
+pub const VR_SOLVER_BASE: u32 = 3300;
+
+/// FMI base type of a variable.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum VarType {
+    /// `fmi2Real` (f64).
+    Real,
+    /// `fmi2Integer` (32-bit int).
+    Integer,
+    /// `fmi2Boolean`.
+    Boolean,
+}
+
+impl VarType {
+    /// Element name in modelDescription.xml.
+    pub fn xml_name(self) -> &'static str {
+        match self {
+            VarType::Real => "Real",
+            VarType::Integer => "Integer",
+            VarType::Boolean => "Boolean",
+        }
+    }
+}
+
+/// A variable's value.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum Value {
+    /// Real value.
+    Real(f64),
+    /// Integer value.
+    Integer(i32),
+    /// Boolean value.
+    Boolean(bool),
+}
+
+impl Value {
+    /// The value's type.
+    pub fn var_type(self) -> VarType {
+        match self {
+            Value::Real(_) => VarType::Real,
+            Value::Integer(_) => VarType::Integer,
+            Value::Boolean(_) => VarType::Boolean,
+        }
+    }
+    /// The value as written in modelDescription.xml (`start="…"`): shortest round-trip form.
+    pub fn xml_text(self) -> String {
+        match self {
+            Value::Real(v) => format_real(v),
+            Value::Integer(v) => v.to_string(),
+            Value::Boolean(v) => v.to_string(),
+        }
+    }
+    /// The real value, if it is one.
+    pub fn as_real(self) -> Option<f64> {
+        match self {
+            Value::Real(v) => Some(v),
+            _ => None,
+        }
+    }
+    /// The integer value, if it is one.
+    pub fn as_integer(self) -> Option<i32> {
+        match self {
+            Value::Integer(v) => Some(v),
+            _ => None,
+        }
+    }
+    /// The Boolean value, if it is one.
+    pub fn as_bool(self) -> Option<bool> {
+        match self {
+            Value::Boolean(v) => Some(v),
+            _ => None,
+        }
+    }
+}
+
+/// Shortest text that parses back to exactly `v` (Rust's `{}` for f64 is round-trip exact);
+/// written with an exponent when that is shorter, as XML `xs:double` allows.
+pub fn format_real(v: f64) -> String {
+    let plain = format!("{v}");
+    let exp = format!("{v:e}");
+    if exp.len() < plain.len() { exp } else { plain }
+}
+
+/// FMI 2.0 causality (only the kinds LipJaw uses, plus calculated parameters for the
+/// ModelStructure rules).
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Causality {
+    /// Set by the user before the run.
+    Parameter,
+    /// Computed from parameters during initialisation.
+    CalculatedParameter,
+    /// Set by the importer at communication points.
+    Input,
+    /// Read by the importer.
+    Output,
+}
+
+impl Causality {
+    /// Attribute text.
+    pub fn xml_name(self) -> &'static str {
+        match self {
+            Causality::Parameter => "parameter",
+            Causality::CalculatedParameter => "calculatedParameter",
+            Causality::Input => "input",
+            Causality::Output => "output",
+        }
+    }
+}
+
+/// FMI 2.0 variability.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Variability {
+    /// Fixed after initialisation.
+    Fixed,
+    /// Changeable at communication points (none in LipJaw today).
+    Tunable,
+    /// Changes only at communication points.
+    Discrete,
+    /// Changes continuously in time.
+    Continuous,
+}
+
+impl Variability {
+    /// Attribute text.
+    pub fn xml_name(self) -> &'static str {
+        match self {
+            Variability::Fixed => "fixed",
+            Variability::Tunable => "tunable",
+            Variability::Discrete => "discrete",
+            Variability::Continuous => "continuous",
+        }
+    }
+}
+
+/// FMI 2.0 `initial` attribute.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Initial {
+    /// The start value is the value.
+    Exact,
+    /// The start value is a guess for an iteration.
+    Approx,
+    /// Computed during initialisation; no start value.
+    Calculated,
+}
+
+impl Initial {
+    /// Attribute text.
+    pub fn xml_name(self) -> &'static str {
+        match self {
+            Initial::Exact => "exact",
+            Initial::Approx => "approx",
+            Initial::Calculated => "calculated",
+        }
+    }
+}
+
+/// An output: a lip metric, the jaw opening or a solver diagnostic.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Output {
+    /// Upper lip protrusion (mm).
+    UpperProtrusion,
+    /// Lower lip protrusion (mm).
+    LowerProtrusion,
+    /// Lip opening width (mm).
+    OpeningWidth,
+    /// Lip opening height (mm).
+    OpeningHeight,
+    /// Lip opening area (mm²).
+    OpeningArea,
+    /// Lips closed.
+    Closed,
+    /// Jaw opening (mm).
+    JawOpening,
+    /// Newton iterations of the last communication step.
+    NewtonIterations,
+    /// Rejected (halved) internal steps of the last communication step.
+    Substeps,
+    /// Internal steps of the last communication step.
+    InternalSteps,
+    /// Largest |J − 1| at the end of the last communication step.
+    MaxVolumeChange,
+    /// Largest contact penetration at the end of the last communication step (mm).
+    MaxPenetration,
+}
+
+impl Output {
+    /// The metrics block (2000 + position), in value-reference order.
+    pub const METRICS: [Output; 7] = [
+        Output::UpperProtrusion,
+        Output::LowerProtrusion,
+        Output::OpeningWidth,
+        Output::OpeningHeight,
+        Output::OpeningArea,
+        Output::Closed,
+        Output::JawOpening,
+    ];
+    /// The diagnostics block (2100 + position), in value-reference order.
+    pub const DIAGNOSTICS: [Output; 5] = [
+        Output::NewtonIterations,
+        Output::Substeps,
+        Output::InternalSteps,
+        Output::MaxVolumeChange,
+        Output::MaxPenetration,
+    ];
+
+    /// The output's value for a posture's metrics and the last communication step's statistics.
+    /// Counts saturate at `i32::MAX`.
+    pub fn value(self, m: &LipMetrics, s: &StepStats) -> Value {
+        let count = |n: usize| Value::Integer(i32::try_from(n).unwrap_or(i32::MAX));
+        match self {
+            Output::UpperProtrusion => Value::Real(m.upper_protrusion_mm),
+            Output::LowerProtrusion => Value::Real(m.lower_protrusion_mm),
+            Output::OpeningWidth => Value::Real(m.opening_width_mm),
+            Output::OpeningHeight => Value::Real(m.opening_height_mm),
+            Output::OpeningArea => Value::Real(m.opening_area_mm2),
+            Output::Closed => Value::Boolean(m.closed),
+            Output::JawOpening => Value::Real(m.jaw_opening_mm),
+            Output::NewtonIterations => count(s.newton_iterations),
+            Output::Substeps => count(s.substeps),
+            Output::InternalSteps => count(s.internal_steps),
+            Output::MaxVolumeChange => Value::Real(s.max_volume_change),
+            Output::MaxPenetration => Value::Real(s.max_penetration_mm),
+        }
+    }
+}
+
+/// A parameter: one field of [`SimulationConfig`].
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Parameter {
+    /// `scene.jaw`: dynamic jaw.
+    SceneJaw,
+    /// `scene.lipLipContact`.
+    SceneLipLipContact,
+    /// `scene.lipTeethContact`.
+    SceneLipTeethContact,
+    /// `mesh.level`.
+    MeshLevel,
+    /// `anatomy.<name>`: position in [`ANATOMY_RANGES`].
+    Anatomy(usize),
+    /// `material.c10`.
+    C10,
+    /// `material.c01`.
+    C01,
+    /// `material.c11`.
+    C11,
+    /// `material.c20`.
+    C20,
+    /// `material.c02`.
+    C02,
+    /// `material.bulkModulus`.
+    BulkModulus,
+    /// `material.density`.
+    Density,
+    /// `material.sigmaMax`.
+    SigmaMax,
+    /// `material.c3`.
+    C3,
+    /// `material.c4`.
+    C4,
+    /// `material.lambdaStar`.
+    LambdaStar,
+    /// `material.passiveScaledBySigmaMax`.
+    PassiveScaledBySigmaMax,
+    /// `material.forceLength`.
+    ForceLength,
+    /// `material.rayleighAlpha`.
+    RayleighAlpha,
+    /// `material.rayleighBeta`.
+    RayleighBeta,
+    /// `solver.stepSize`.
+    StepSize,
+    /// `solver.fullNewton`.
+    FullNewton,
+    /// `solver.tolerance`.
+    Tolerance,
+    /// `solver.maxNewtonIterations`.
+    MaxNewtonIterations,
+}
+
+impl Parameter {
+    /// Scene block (3000 + position).
+    pub const SCENE: [Parameter; 3] = [
+        Parameter::SceneJaw,
+        Parameter::SceneLipLipContact,
+        Parameter::SceneLipTeethContact,
+    ];
+    /// Material block (3200 + position).
+    pub const MATERIAL: [Parameter; 15] = [
+        Parameter::C10,
+        Parameter::C01,
+        Parameter::C11,
+        Parameter::C20,
+        Parameter::C02,
+        Parameter::BulkModulus,
+        Parameter::Density,
+        Parameter::SigmaMax,
+        Parameter::C3,
+        Parameter::C4,
+        Parameter::LambdaStar,
+        Parameter::PassiveScaledBySigmaMax,
+        Parameter::ForceLength,
+        Parameter::RayleighAlpha,
+        Parameter::RayleighBeta,
+    ];
+    /// Solver block (3300 + position).
+    pub const SOLVER: [Parameter; 4] = [
+        Parameter::StepSize,
+        Parameter::FullNewton,
+        Parameter::Tolerance,
+        Parameter::MaxNewtonIterations,
+    ];
+
+    /// The parameter's value in a configuration. `mesh.level` is the level's integer.
+    pub fn get(self, c: &SimulationConfig) -> Value {
+        use Value::{Boolean as B, Integer as I, Real as R};
+        let t = &c.materials.tissue;
+        let m = &c.materials.muscle;
+        match self {
+            Parameter::SceneJaw => B(c.scene.dynamic_jaw),
+            Parameter::SceneLipLipContact => B(c.scene.lip_lip_contact),
+            Parameter::SceneLipTeethContact => B(c.scene.lip_teeth_contact),
+            Parameter::MeshLevel => I(c.level as i32),
+            Parameter::Anatomy(i) => R((ANATOMY_RANGES[i].1)(&c.anatomy)),
+            Parameter::C10 => R(t.c10),
+            Parameter::C01 => R(t.c01),
+            Parameter::C11 => R(t.c11),
+            Parameter::C20 => R(t.c20),
+            Parameter::C02 => R(t.c02),
+            Parameter::BulkModulus => R(t.bulk_modulus),
+            Parameter::Density => R(c.materials.density),
+            Parameter::SigmaMax => R(m.sigma_max),
+            Parameter::C3 => R(m.c3),
+            Parameter::C4 => R(m.c4),
+            Parameter::LambdaStar => R(m.lambda_star),
+            Parameter::PassiveScaledBySigmaMax => B(m.scale_passive_by_sigma_max),
+            Parameter::ForceLength => B(m.force_length),
+            Parameter::RayleighAlpha => R(c.materials.rayleigh_alpha),
+            Parameter::RayleighBeta => R(c.materials.rayleigh_beta),
+            Parameter::StepSize => R(c.solver.step_size),
+            Parameter::FullNewton => B(c.solver.mode == IntegrationMode::FullNewton),
+            Parameter::Tolerance => R(c.solver.tolerance),
+            Parameter::MaxNewtonIterations => {
+                I(i32::try_from(c.solver.max_newton_iterations).unwrap_or(i32::MAX))
+            }
+        }
+    }
+
+    /// Writes a value into a configuration. Fails (with the reason) on a type mismatch, an unknown
+    /// mesh level or a negative iteration count; range checks are [`crate::config_from_values`]'s.
+    pub fn set(self, c: &mut SimulationConfig, v: Value) -> Result<(), String> {
+        let want = self.get(c).var_type();
+        if v.var_type() != want {
+            return Err(format!("expected a {} value, got {:?}", want.xml_name(), v));
+        }
+        let r = v.as_real().unwrap_or(0.0);
+        let b = v.as_bool().unwrap_or(false);
+        let i = v.as_integer().unwrap_or(0);
+        let t = &mut c.materials.tissue;
+        let m = &mut c.materials.muscle;
+        match self {
+            Parameter::SceneJaw => c.scene.dynamic_jaw = b,
+            Parameter::SceneLipLipContact => c.scene.lip_lip_contact = b,
+            Parameter::SceneLipTeethContact => c.scene.lip_teeth_contact = b,
+            Parameter::MeshLevel => {
+                c.level = MeshLevel::from_index(i.into())
+                    .ok_or_else(|| format!("unknown mesh level {i} (expected 0, 1, 2 or 3)"))?
+            }
+            Parameter::Anatomy(k) => *anatomy_field(&mut c.anatomy, ANATOMY_RANGES[k].0) = r,
+            Parameter::C10 => t.c10 = r,
+            Parameter::C01 => t.c01 = r,
+            Parameter::C11 => t.c11 = r,
+            Parameter::C20 => t.c20 = r,
+            Parameter::C02 => t.c02 = r,
+            Parameter::BulkModulus => t.bulk_modulus = r,
+            Parameter::Density => c.materials.density = r,
+            Parameter::SigmaMax => m.sigma_max = r,
+            Parameter::C3 => m.c3 = r,
+            Parameter::C4 => m.c4 = r,
+            Parameter::LambdaStar => m.lambda_star = r,
+            Parameter::PassiveScaledBySigmaMax => m.scale_passive_by_sigma_max = b,
+            Parameter::ForceLength => m.force_length = b,
+            Parameter::RayleighAlpha => c.materials.rayleigh_alpha = r,
+            Parameter::RayleighBeta => c.materials.rayleigh_beta = r,
+            Parameter::StepSize => c.solver.step_size = r,
+            Parameter::FullNewton => {
+                c.solver.mode = if b {
+                    IntegrationMode::FullNewton
+                } else {
+                    IntegrationMode::LinearlyImplicit
+                }
+            }
+            Parameter::Tolerance => c.solver.tolerance = r,
+            Parameter::MaxNewtonIterations => {
+                c.solver.max_newton_iterations =
+                    usize::try_from(i).map_err(|_| format!("iteration limit {i} is negative"))?
+            }
+        }
+        Ok(())
+    }
+}
+
+/// The field of [`AnatomyParams`] an [`ANATOMY_RANGES`] name refers to. The library gives only
+/// getters; a test checks that this setter and every getter agree.
+fn anatomy_field<'a>(a: &'a mut AnatomyParams, name: &str) -> &'a mut f64 {
+    match name {
+        "mouthWidth" => &mut a.mouth_width_mm,
+        "restLipGap" => &mut a.rest_lip_gap_mm,
+        "upperLipHeight" => &mut a.upper_lip_height_mm,
+        "lowerLipHeight" => &mut a.lower_lip_height_mm,
+        "upperLipThickness" => &mut a.upper_lip_thickness_mm,
+        "lowerLipThickness" => &mut a.lower_lip_thickness_mm,
+        "tissueThickness" => &mut a.tissue_thickness_mm,
+        "archRadius" => &mut a.arch_radius_mm,
+        "upperIncisorEdge" => &mut a.upper_incisor_edge_mm,
+        "overbite" => &mut a.overbite_mm,
+        "overjet" => &mut a.overjet_mm,
+        "ooRingWidth" => &mut a.oo_ring_width_mm,
+        "faceHalfWidth" => &mut a.face_half_width_mm,
+        "faceTop" => &mut a.face_top_mm,
+        "faceBottom" => &mut a.face_bottom_mm,
+        // A new library parameter without an FMU mapping must fail loudly in the table tests,
+        // not silently write nowhere.
+        other => panic!("anatomy parameter {other} has no FMU mapping"),
+    }
+}
+
+fn anatomy_description(name: &str) -> &'static str {
+    match name {
+        "mouthWidth" => "Mouth width, corner to corner along the dental arch",
+        "restLipGap" => "Vertical gap between the lips at the midline at rest",
+        "upperLipHeight" => "Upper lip height: lip opening to nose base",
+        "lowerLipHeight" => "Lower lip height: lip opening to the chin groove",
+        "upperLipThickness" => "Upper lip thickness, front to back",
+        "lowerLipThickness" => "Lower lip thickness, front to back",
+        "tissueThickness" => "Soft-tissue thickness over the bone away from the lips",
+        "archRadius" => "Radius of curvature of the dental arch in the transverse plane",
+        "upperIncisorEdge" => {
+            "Height of the upper incisor edge relative to the lip opening (negative: below)"
+        }
+        "overbite" => "Vertical overlap of the incisors",
+        "overjet" => "Horizontal distance from the upper to the lower incisor labial face",
+        "ooRingWidth" => "Radial width of one orbicularis-oris ring (four rings per lip half)",
+        "faceHalfWidth" => "Half-width of the modelled face patch (to the fixed rim)",
+        "faceTop" => "Height of the face patch above the lip opening (to the fixed rim)",
+        "faceBottom" => "Depth of the face patch below the lip opening (to the rim under the chin)",
+        other => panic!("anatomy parameter {other} has no FMU description"),
+    }
+}
+
+/// What a variable means to the library.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+pub enum Binding {
+    /// Activation of an OO set.
+    OoActivation(OoSet),
+    /// Activation of a jaw muscle pair.
+    JawActivation(JawMuscle),
+    /// A computed output.
+    Output(Output),
+    /// A configuration parameter.
+    Parameter(Parameter),
+}
+
+/// One FMU variable: everything modelDescription.xml says about it, and its binding.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Variable {
+    /// Structured name, e.g. `OO.upper.S1`.
+    pub name: String,
+    /// Stable value reference (see the module docs for the blocks).
+    pub value_reference: u32,
+    /// FMI base type.
+    pub var_type: VarType,
+    /// Causality.
+    pub causality: Causality,
+    /// Variability.
+    pub variability: Variability,
+    /// `initial`, `None` where FMI forbids the attribute (inputs).
+    pub initial: Option<Initial>,
+    /// Start value, present exactly where FMI requires or allows it.
+    pub start: Option<Value>,
+    /// Lower bound (Real and Integer).
+    pub min: Option<f64>,
+    /// Upper bound (Real and Integer).
+    pub max: Option<f64>,
+    /// Nominal value (Real).
+    pub nominal: Option<f64>,
+    /// Physical quantity (Real and Integer).
+    pub quantity: Option<&'static str>,
+    /// Unit name, defined in [`crate::units::UNITS`] (Real).
+    pub unit: Option<&'static str>,
+    /// Default display unit, one of the unit's display units (Real).
+    pub display_unit: Option<&'static str>,
+    /// What the variable is.
+    pub description: String,
+    /// What it means to the library.
+    pub binding: Binding,
+}
+
+impl Variable {
+    /// The variable is an initial unknown (FMI 2.0 §2.2.8): an output with initial approx or
+    /// calculated, or a calculated parameter.
+    pub fn is_initial_unknown(&self) -> bool {
+        match self.causality {
+            Causality::Output => matches!(
+                self.initial,
+                Some(Initial::Approx) | Some(Initial::Calculated)
+            ),
+            Causality::CalculatedParameter => true,
+            _ => false,
+        }
+    }
+}
+
+/// The complete, immutable table with its lookup index and GUID.
+#[derive(Debug)]
+pub struct ModelTable {
+    variables: Vec<Variable>,
+    by_vr: HashMap<u32, usize>,
+    guid: String,
+}
+
+static TABLE: OnceLock<ModelTable> = OnceLock::new();
+
+/// The table (built once per process; immutable afterwards, so it is shared state without being
+/// mutable state).
+pub fn model() -> &'static ModelTable {
+    TABLE.get_or_init(ModelTable::build)
+}
+
+impl ModelTable {
+    /// Builds the table from the library's data and defaults.
+    pub fn build() -> Self {
+        let defaults = SimulationConfig::default();
+        let mut v = Vec::new();
+        for set in OoSet::all() {
+            v.push(activation_input(
+                set.fmu_name(),
+                VR_OO_BASE + set.index() as u32,
+                format!(
+                    "Activation of the orbicularis oris, {} lip, {} layer, ring {} (1 = marginal, 4 = peripheral)",
+                    set.half.name(),
+                    match set.layer.letter() {
+                        'S' => "superficial",
+                        'M' => "middle",
+                        _ => "deep",
+                    },
+                    set.ring
+                ),
+                Binding::OoActivation(set),
+            ));
+        }
+        for m in JawMuscle::ALL {
+            v.push(activation_input(
+                format!("jaw.{}", m.fmu_name()),
+                VR_JAW_BASE + m.index() as u32,
+                format!(
+                    "Activation of the {} pair (both sides; {} N per side at full activation; ignored unless scene.jaw)",
+                    m.fmu_name(),
+                    m.max_force_n()
+                ),
+                Binding::JawActivation(m),
+            ));
+        }
+        for (i, o) in Output::METRICS.iter().enumerate() {
+            v.push(output(*o, VR_METRICS_BASE + i as u32));
+        }
+        for (i, o) in Output::DIAGNOSTICS.iter().enumerate() {
+            v.push(output(*o, VR_DIAGNOSTICS_BASE + i as u32));
+        }
+        for (i, p) in Parameter::SCENE.iter().enumerate() {
+            v.push(parameter(*p, VR_SCENE_BASE + i as u32, &defaults));
+        }
+        v.push(parameter(Parameter::MeshLevel, VR_MESH_LEVEL, &defaults));
+        for i in 0..ANATOMY_RANGES.len() {
+            v.push(parameter(
+                Parameter::Anatomy(i),
+                VR_ANATOMY_BASE + i as u32,
+                &defaults,
+            ));
+        }
+        for (i, p) in Parameter::MATERIAL.iter().enumerate() {
+            v.push(parameter(*p, VR_MATERIAL_BASE + i as u32, &defaults));
+        }
+        for (i, p) in Parameter::SOLVER.iter().enumerate() {
+            v.push(parameter(*p, VR_SOLVER_BASE + i as u32, &defaults));
+        }
+        let by_vr = v
+            .iter()
+            .enumerate()
+            .map(|(i, x)| (x.value_reference, i))
+            .collect();
+        let guid = crate::guid::guid_of(&v);
+        Self {
+            variables: v,
+            by_vr,
+            guid,
+        }
+    }
+
+    /// All variables in ModelVariables order (index i is XML index i + 1).
+    pub fn variables(&self) -> &[Variable] {
+        &self.variables
+    }
+
+    /// Position of the variable with value reference `vr`.
+    pub fn index_of(&self, vr: u32) -> Option<usize> {
+        self.by_vr.get(&vr).copied()
+    }
+
+    /// The variable with value reference `vr`.
+    pub fn by_vr(&self, vr: u32) -> Option<&Variable> {
+        self.index_of(vr).map(|i| &self.variables[i])
+    }
+
+    /// The variable with this name.
+    pub fn by_name(&self, name: &str) -> Option<&Variable> {
+        self.variables.iter().find(|v| v.name == name)
+    }
+
+    /// The GUID shared by the binary and modelDescription.xml (a hash of the table).
+    pub fn guid(&self) -> &str {
+        &self.guid
+    }
+
+    /// The start values: every variable's value in a fresh instance, in table order. Outputs
+    /// (which have no start value) hold zero / false until computed.
+    pub fn start_values(&self) -> Vec<Value> {
+        crate::values_from_config(self, &SimulationConfig::default(), &[0.0; 24], &[0.0; 9])
+    }
+}
+
+fn activation_input(name: String, vr: u32, description: String, binding: Binding) -> Variable {
+    Variable {
+        name,
+        value_reference: vr,
+        var_type: VarType::Real,
+        causality: Causality::Input,
+        variability: Variability::Continuous,
+        initial: None,
+        start: Some(Value::Real(0.0)),
+        min: Some(0.0),
+        max: Some(1.0),
+        nominal: None,
+        quantity: Some("Activation"),
+        unit: None,
+        display_unit: None,
+        description,
+        binding,
+    }
+}
+
+fn output(o: Output, vr: u32) -> Variable {
+    let (name, ty, quantity, unit, display, min, desc): (
+        &str,
+        VarType,
+        Option<&'static str>,
+        Option<&'static str>,
+        Option<&'static str>,
+        Option<f64>,
+        &str,
+    ) = match o {
+        Output::UpperProtrusion => (
+            "lips.upperProtrusion",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            None,
+            "Upper lip protrusion relative to rest (+ forward)",
+        ),
+        Output::LowerProtrusion => (
+            "lips.lowerProtrusion",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            None,
+            "Lower lip protrusion relative to rest (+ forward)",
+        ),
+        Output::OpeningWidth => (
+            "lips.openingWidth",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            Some(0.0),
+            "Width of the lip opening in the frontal projection",
+        ),
+        Output::OpeningHeight => (
+            "lips.openingHeight",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            Some(0.0),
+            "Height of the lip opening in the frontal projection",
+        ),
+        Output::OpeningArea => (
+            "lips.openingArea",
+            VarType::Real,
+            Some("Area"),
+            Some("mm2"),
+            Some("mm2"),
+            Some(0.0),
+            "Area of the lip opening in the frontal projection",
+        ),
+        Output::Closed => (
+            "lips.closed",
+            VarType::Boolean,
+            None,
+            None,
+            None,
+            None,
+            "The lips are closed (no opening around the mouth centre)",
+        ),
+        Output::JawOpening => (
+            "jaw.opening",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            None,
+            "Jaw opening: upper to lower mid-incisor distance relative to occlusion",
+        ),
+        Output::NewtonIterations => (
+            "diagnostics.newtonIterations",
+            VarType::Integer,
+            None,
+            None,
+            None,
+            Some(0.0),
+            "Newton iterations (linear solves) in the last communication step",
+        ),
+        Output::Substeps => (
+            "diagnostics.substeps",
+            VarType::Integer,
+            None,
+            None,
+            None,
+            Some(0.0),
+            "Rejected internal steps that were halved in the last communication step",
+        ),
+        Output::InternalSteps => (
+            "diagnostics.internalSteps",
+            VarType::Integer,
+            None,
+            None,
+            None,
+            Some(0.0),
+            "Internal steps (including sub-steps) in the last communication step",
+        ),
+        Output::MaxVolumeChange => (
+            "diagnostics.maxVolumeChange",
+            VarType::Real,
+            None,
+            None,
+            None,
+            Some(0.0),
+            "Largest element volume change |J - 1| at the end of the last communication step",
+        ),
+        Output::MaxPenetration => (
+            "diagnostics.maxPenetration",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            Some(0.0),
+            "Largest contact penetration at the end of the last communication step",
+        ),
+    };
+    Variable {
+        name: name.into(),
+        value_reference: vr,
+        var_type: ty,
+        causality: Causality::Output,
+        // Only Real variables may be continuous in FMI 2.0.
+        variability: if ty == VarType::Real {
+            Variability::Continuous
+        } else {
+            Variability::Discrete
+        },
+        initial: Some(Initial::Calculated),
+        start: None,
+        min,
+        max: None,
+        nominal: None,
+        quantity,
+        unit,
+        display_unit: display,
+        description: desc.into(),
+        binding: Binding::Output(o),
+    }
+}
+
+/// Static facts of a parameter: name, quantity, unit, display unit, min, max, description.
+struct ParamInfo {
+    name: String,
+    quantity: Option<&'static str>,
+    unit: Option<&'static str>,
+    display: Option<&'static str>,
+    min: Option<f64>,
+    max: Option<f64>,
+    description: String,
+}
+
+fn param_info(p: Parameter) -> ParamInfo {
+    let info = |name: &str,
+                quantity: Option<&'static str>,
+                unit: Option<&'static str>,
+                display: Option<&'static str>,
+                min: Option<f64>,
+                max: Option<f64>,
+                description: &str| ParamInfo {
+        name: name.into(),
+        quantity,
+        unit,
+        display,
+        min,
+        max,
+        description: description.into(),
+    };
+    let pa = |name: &str, d: &str| {
+        info(
+            name,
+            Some("Pressure"),
+            Some("Pa"),
+            Some("kPa"),
+            Some(0.0),
+            None,
+            d,
+        )
+    };
+    let flag = |name: &str, d: &str| info(name, None, None, None, None, None, d);
+    let dimless = |name: &str, min: f64, d: &str| info(name, None, None, None, Some(min), None, d);
+    match p {
+        Parameter::SceneJaw => flag(
+            "scene.jaw",
+            "Dynamic, muscle-driven jaw; false holds the jaw at rest (no rigid body, no jaw muscles)",
+        ),
+        Parameter::SceneLipLipContact => {
+            flag("scene.lipLipContact", "Upper lip against lower lip contact")
+        }
+        Parameter::SceneLipTeethContact => flag(
+            "scene.lipTeethContact",
+            "Lips against the incisors and gums contact",
+        ),
+        Parameter::MeshLevel => info(
+            "mesh.level",
+            None,
+            None,
+            None,
+            Some(0.0),
+            Some(3.0),
+            "Mesh resolution: 0 coarse (about 6 mm), 1 default (about 4 mm), 2 fine, 3 reference",
+        ),
+        Parameter::Anatomy(i) => {
+            let (name, _, lo, hi) = ANATOMY_RANGES[i];
+            info(
+                &format!("anatomy.{name}"),
+                Some("Length"),
+                Some("mm"),
+                Some("mm"),
+                Some(lo),
+                Some(hi),
+                anatomy_description(name),
+            )
+        }
+        Parameter::C10 => pa(
+            "material.c10",
+            "Mooney-Rivlin c10 of the tissue (coefficient of I1 - 3)",
+        ),
+        Parameter::C01 => pa(
+            "material.c01",
+            "Mooney-Rivlin c01 of the tissue (coefficient of I2 - 3)",
+        ),
+        Parameter::C11 => pa(
+            "material.c11",
+            "Mooney-Rivlin c11 of the tissue (coefficient of (I1 - 3)(I2 - 3))",
+        ),
+        Parameter::C20 => pa(
+            "material.c20",
+            "Mooney-Rivlin c20 of the tissue (coefficient of (I1 - 3)^2)",
+        ),
+        Parameter::C02 => pa(
+            "material.c02",
+            "Mooney-Rivlin c02 of the tissue (coefficient of (I2 - 3)^2)",
+        ),
+        Parameter::BulkModulus => pa(
+            "material.bulkModulus",
+            "Bulk modulus of the tissue (volumetric penalty, > 0)",
+        ),
+        Parameter::Density => info(
+            "material.density",
+            Some("Density"),
+            Some("kg/m3"),
+            Some("g/cm3"),
+            Some(0.0),
+            None,
+            "Tissue density (> 0)",
+        ),
+        Parameter::SigmaMax => pa(
+            "material.sigmaMax",
+            "Maximum active fibre stress of the orbicularis oris",
+        ),
+        Parameter::C3 => dimless(
+            "material.c3",
+            0.0,
+            "Passive fibre exponential scale C3 (times sigmaMax when passiveScaledBySigmaMax, else in Pa)",
+        ),
+        Parameter::C4 => dimless("material.c4", 0.0, "Passive fibre exponential rate C4"),
+        Parameter::LambdaStar => dimless(
+            "material.lambdaStar",
+            1.0,
+            "Fibre stretch beyond which the passive curve is continued linearly (> 1)",
+        ),
+        Parameter::PassiveScaledBySigmaMax => flag(
+            "material.passiveScaledBySigmaMax",
+            "Scale the passive fibre term by sigmaMax (Blemker) instead of leaving C3 in Pa",
+        ),
+        Parameter::ForceLength => flag(
+            "material.forceLength",
+            "Apply the active force-length factor of the muscle fibres",
+        ),
+        Parameter::RayleighAlpha => info(
+            "material.rayleighAlpha",
+            Some("Frequency"),
+            Some("1/s"),
+            Some("1/s"),
+            Some(0.0),
+            None,
+            "Rayleigh mass-proportional damping alpha",
+        ),
+        Parameter::RayleighBeta => info(
+            "material.rayleighBeta",
+            Some("Time"),
+            Some("s"),
+            Some("ms"),
+            Some(0.0),
+            None,
+            "Rayleigh stiffness-proportional damping beta",
+        ),
+        Parameter::StepSize => info(
+            "solver.stepSize",
+            Some("Time"),
+            Some("s"),
+            Some("ms"),
+            Some(0.0),
+            None,
+            "Largest internal time step (> 0); communication steps are split into steps no larger",
+        ),
+        Parameter::FullNewton => flag(
+            "solver.fullNewton",
+            "Full Newton iterations with line search to solver.tolerance; false: one linearised solve per step",
+        ),
+        Parameter::Tolerance => dimless(
+            "solver.tolerance",
+            0.0,
+            "Newton relative residual and increment tolerance (> 0)",
+        ),
+        Parameter::MaxNewtonIterations => info(
+            "solver.maxNewtonIterations",
+            None,
+            None,
+            None,
+            Some(1.0),
+            Some(1000.0),
+            "Newton iteration limit per internal step before the step is halved",
+        ),
+    }
+}
+
+fn parameter(p: Parameter, vr: u32, defaults: &SimulationConfig) -> Variable {
+    let info = param_info(p);
+    let start = p.get(defaults);
+    let nominal = match start {
+        // Nominal values help importers scale; only meaningful for non-zero magnitudes.
+        Value::Real(v) if v != 0.0 && info.unit.is_some() => Some(v.abs()),
+        _ => None,
+    };
+    Variable {
+        name: info.name,
+        value_reference: vr,
+        var_type: start.var_type(),
+        causality: Causality::Parameter,
+        variability: Variability::Fixed,
+        initial: Some(Initial::Exact),
+        start: Some(start),
+        min: info.min,
+        max: info.max,
+        nominal,
+        quantity: info.quantity,
+        unit: info.unit,
+        display_unit: info.display,
+        description: info.description,
+        binding: Binding::Parameter(p),
+    }
+}
+
+impl fmt::Display for Variable {
+    fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        write!(f, "{} (vr {})", self.name, self.value_reference)
+    }
+}
