@@ -568,11 +568,11 @@ pub unsafe extern "C" fn fmi2FreeFMUstate(
 ) -> Fmi2Status {
     unsafe {
         with_instance(c, Call::FreeFmuState, |_| {
-            if let Some(slot) = state.as_mut() {
-                if !slot.is_null() {
-                    drop(Box::from_raw(*slot as *mut crate::instance::FmuState));
-                    *slot = std::ptr::null_mut();
-                }
+            if let Some(slot) = state.as_mut()
+                && !slot.is_null()
+            {
+                drop(Box::from_raw(*slot as *mut crate::instance::FmuState));
+                *slot = std::ptr::null_mut();
             }
             Status::Ok
         })

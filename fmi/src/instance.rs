@@ -185,10 +185,10 @@ impl Instance {
 
     /// Logs: errors always, everything else when its category is enabled.
     pub fn log(&mut self, status: Status, category: Category, msg: &str) {
-        if status >= Status::Error || self.enabled[category as usize] {
-            if let Some(l) = self.logger.as_mut() {
-                l(status, LOG_CATEGORIES[category as usize].0, msg);
-            }
+        if (status >= Status::Error || self.enabled[category as usize])
+            && let Some(l) = self.logger.as_mut()
+        {
+            l(status, LOG_CATEGORIES[category as usize].0, msg);
         }
     }
 
@@ -261,12 +261,12 @@ impl Instance {
                 "fmi2SetupExperiment: start time {start} is not finite"
             ));
         }
-        if let Some(s) = stop {
-            if s.is_nan() || s < start {
-                return self.error(&format!(
-                    "fmi2SetupExperiment: stop time {s} is before the start time {start}"
-                ));
-            }
+        if let Some(s) = stop
+            && (s.is_nan() || s < start)
+        {
+            return self.error(&format!(
+                "fmi2SetupExperiment: stop time {s} is before the start time {start}"
+            ));
         }
         if let Some(t) = tolerance {
             self.log(
@@ -590,11 +590,11 @@ impl Instance {
             );
             return self.error(&msg);
         }
-        if let Some(stop) = self.stop_time {
-            if t + h > stop + tol {
-                let msg = format!("fmi2DoStep: step from {t} by {h} passes the stop time {stop}");
-                return self.error(&msg);
-            }
+        if let Some(stop) = self.stop_time
+            && t + h > stop + tol
+        {
+            let msg = format!("fmi2DoStep: step from {t} by {h} passes the stop time {stop}");
+            return self.error(&msg);
         }
         self.log(
             Status::Ok,

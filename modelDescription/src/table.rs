@@ -701,16 +701,19 @@ fn activation_input(name: String, vr: u32, description: String, binding: Binding
     }
 }
 
+/// Name, type, quantity, unit, display unit, min and description of an output.
+type OutputInfo = (
+    &'static str,
+    VarType,
+    Option<&'static str>,
+    Option<&'static str>,
+    Option<&'static str>,
+    Option<f64>,
+    &'static str,
+);
+
 fn output(o: Output, vr: u32) -> Variable {
-    let (name, ty, quantity, unit, display, min, desc): (
-        &str,
-        VarType,
-        Option<&'static str>,
-        Option<&'static str>,
-        Option<&'static str>,
-        Option<f64>,
-        &str,
-    ) = match o {
+    let (name, ty, quantity, unit, display, min, desc): OutputInfo = match o {
         Output::UpperProtrusion => (
             "lips.upperProtrusion",
             VarType::Real,

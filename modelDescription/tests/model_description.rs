@@ -98,6 +98,8 @@ const RELEASED: &[(&str, u32)] = &[
     ("solver.maxNewtonIterations", 3303),
 ];
 
+type Attrs = HashMap<String, String>;
+
 #[derive(Debug, Default)]
 struct Parsed {
     root: HashMap<String, String>,
@@ -106,7 +108,7 @@ struct Parsed {
     categories: Vec<String>,
     experiment: HashMap<String, String>,
     /// (ScalarVariable attributes, type element name, type element attributes).
-    vars: Vec<(HashMap<String, String>, String, HashMap<String, String>)>,
+    vars: Vec<(Attrs, String, Attrs)>,
     outputs: Vec<(usize, Option<String>)>,
     initial_unknowns: Vec<(usize, Option<String>)>,
 }
@@ -297,21 +299,26 @@ fn start_values_are_the_library_defaults() {
 #[test]
 fn legal_triples_and_start_rules() {
     for v in model().variables() {
-        let legal = match (v.causality, v.variability, v.initial) {
+        let legal = matches!(
+            (v.causality, v.variability, v.initial),
             (
                 Causality::Parameter,
                 Variability::Fixed | Variability::Tunable,
-                Some(Initial::Exact),
-            ) => true,
-            (
+                Some(Initial::Exact)
+            ) | (
                 Causality::CalculatedParameter,
                 Variability::Fixed | Variability::Tunable,
-                Some(Initial::Approx | Initial::Calculated),
-            ) => true,
-            (Causality::Input, Variability::Discrete | Variability::Continuous, None) => true,
-            (Causality::Output, Variability::Discrete | Variability::Continuous, Some(_)) => true,
-            _ => false,
-        };
+                Some(Initial::Approx | Initial::Calculated)
+            ) | (
+                Causality::Input,
+                Variability::Discrete | Variability::Continuous,
+                None
+            ) | (
+                Causality::Output,
+                Variability::Discrete | Variability::Continuous,
+                Some(_)
+            )
+        );
         assert!(legal, "{}: illegal triple", v.name);
         // Start required for parameters, inputs and initial exact/approx; forbidden for calculated.
         let needs_start = matches!(v.causality, Causality::Parameter | Causality::Input)
