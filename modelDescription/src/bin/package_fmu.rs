@@ -21,7 +21,8 @@ fn main() -> ExitCode {
 }
 
 fn run() -> Result<(), String> {
-    let root = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("..");
+    let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
+    let root = manifest.parent().map_or(manifest.clone(), PathBuf::from);
     let mut so = root.join("target/release/libLipJaw.so");
     let mut out = root.join("target/fmu");
     let mut args = std::env::args().skip(1);
