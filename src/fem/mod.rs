@@ -3,3 +3,4 @@
 
 pub mod contributor;
 pub use contributor::{ForceContributor, GradientSink};
+pub mod hex8;

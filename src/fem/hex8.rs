@@ -1,0 +1,316 @@
+//! The 8-node hexahedron: trilinear shape functions, 2×2×2 Gauss quadrature, and the total
+//! Lagrangian Q1/P0 (mean dilatation) element kernel.
+//!
+//! Element energy
+//!   Π_e = Σ_g w_g det J0_g W̄(C_g) + V U(Θ),   Θ = v/V,   v = Σ_g w_g det J0_g det F_g,
+//! with W̄ the isochoric (plus muscle) energy at each Gauss point and U the volumetric energy at the
+//! element's mean dilatation Θ: the one pressure per element p = U'(Θ) is condensed out. Forces and
+//! tangent are the exact first and second derivatives of Π_e with respect to the current nodal
+//! positions, so the tangent is symmetric:
+//!   f = Σ_g w det J0 Bᵀ S + p ∂v/∂x,
+//!   K = Σ_g w det J0 (Bᵀ ℂ B + G S Gᵀ ⊗ I) + U''(Θ)/V ∂v/∂x ⊗ ∂v/∂x + p ∂²v/∂x²,
+//! where ∂(det F)/∂x_a = J g_a and ∂²(det F)/∂x_ai∂x_bj = J (g_ai g_bj − g_aj g_bi), g_a = F⁻ᵀ ∇_X N_a.
+
+use crate::material::{FibreState, TissueMaterial};
+use crate::mesh::HEX_NODE_COORDS;
+use crate::{Mat3, Vec3};
+
+/// Gauss points of the 2×2×2 rule: (ξ, η, ζ) = ±1/√3, all weights 1.
+pub fn gauss_points() -> [[f64; 3]; 8] {
+    let g = 1.0 / 3.0f64.sqrt();
+    let mut p = [[0.0; 3]; 8];
+    for (k, n) in HEX_NODE_COORDS.iter().enumerate() {
+        p[k] = [n[0] * g, n[1] * g, n[2] * g];
+    }
+    p
+}
+
+/// Trilinear shape functions N_a(ξ) = ⅛ (1 + ξ ξ_a)(1 + η η_a)(1 + ζ ζ_a) in VTK node order.
+pub fn shape_functions(xi: &[f64; 3]) -> [f64; 8] {
+    let mut n = [0.0; 8];
+    for (a, c) in HEX_NODE_COORDS.iter().enumerate() {
+        n[a] = 0.125 * (1.0 + xi[0] * c[0]) * (1.0 + xi[1] * c[1]) * (1.0 + xi[2] * c[2]);
+    }
+    n
+}
+
+/// ∂N_a/∂ξ in the reference cube.
+pub fn shape_gradients(xi: &[f64; 3]) -> [[f64; 3]; 8] {
+    let mut d = [[0.0; 3]; 8];
+    for (a, c) in HEX_NODE_COORDS.iter().enumerate() {
+        let (u, v, w) = (1.0 + xi[0] * c[0], 1.0 + xi[1] * c[1], 1.0 + xi[2] * c[2]);
+        d[a] = [
+            0.125 * c[0] * v * w,
+            0.125 * u * c[1] * w,
+            0.125 * u * v * c[2],
+        ];
+    }
+    d
+}
+
+/// Why an element could not be evaluated.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub enum ElementError {
+    /// det F ≤ 0 (or not finite) at a Gauss point: the element is inverted.
+    Inverted {
+        /// Gauss point index (0–7).
+        gauss: usize,
+        /// The offending det F.
+        det_f: f64,
+    },
+    /// The reference Jacobian is not positive at a Gauss point (bad mesh).
+    BadReference {
+        /// Gauss point index (0–7).
+        gauss: usize,
+        /// det(∂X/∂ξ).
+        det_j0: f64,
+    },
+}
+
+/// Reference-configuration data of one element: ∇_X N_a and w det J0 at each Gauss point.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ElementGeometry {
+    /// ∇_X N_a at Gauss point g: `grad[g][a]` (1/m).
+    pub grad: [[Vec3; 8]; 8],
+    /// Quadrature weight times det J0 at each Gauss point (m³).
+    pub wdet: [f64; 8],
+    /// Reference volume V = Σ w det J0 (m³).
+    pub volume: f64,
+}
+
+impl ElementGeometry {
+    /// Computes the geometry; fails when det J0 ≤ 0 at a Gauss point (inverted or degenerate).
+    pub fn new(x0: &[Vec3; 8]) -> Result<Self, ElementError> {
+        let gp = gauss_points();
+        let mut grad = [[Vec3::zeros(); 8]; 8];
+        let mut wdet = [0.0; 8];
+        for g in 0..8 {
+            let dn = shape_gradients(&gp[g]);
+            // J0 = ∂X/∂ξ: column k = Σ_a X_a ∂N_a/∂ξ_k.
+            let mut j0 = Mat3::zeros();
+            for a in 0..8 {
+                for k in 0..3 {
+                    for i in 0..3 {
+                        j0[(i, k)] += x0[a][i] * dn[a][k];
+                    }
+                }
+            }
+            let det = j0.determinant();
+            if !(det > 0.0) {
+                return Err(ElementError::BadReference {
+                    gauss: g,
+                    det_j0: det,
+                });
+            }
+            let jinv_t = j0.try_inverse().ok_or(ElementError::BadReference {
+                gauss: g,
+                det_j0: det,
+            })?;
+            let jinv_t = jinv_t.transpose();
+            for a in 0..8 {
+                grad[g][a] = jinv_t * Vec3::new(dn[a][0], dn[a][1], dn[a][2]);
+            }
+            wdet[g] = det;
+        }
+        Ok(Self {
+            grad,
+            wdet,
+            volume: wdet.iter().sum(),
+        })
+    }
+}
+
+/// Output of one element evaluation, in buffers the caller owns (no allocation).
+#[derive(Debug, Clone)]
+pub struct ElementOutput {
+    /// Internal force ∂Π_e/∂x (N), 24 entries: node a, component i at 3a + i.
+    pub force: [f64; 24],
+    /// Tangent ∂²Π_e/∂x² (N/m), 24×24 row-major, symmetric. Untouched when not requested.
+    pub tangent: [f64; 576],
+    /// Element energy Π_e (J).
+    pub energy: f64,
+    /// Smallest det F over the Gauss points.
+    pub min_det_f: f64,
+    /// Mean dilatation Θ = v/V.
+    pub theta: f64,
+}
+
+impl Default for ElementOutput {
+    fn default() -> Self {
+        Self {
+            force: [0.0; 24],
+            tangent: [0.0; 576],
+            energy: 0.0,
+            min_det_f: 1.0,
+            theta: 1.0,
+        }
+    }
+}
+
+/// Evaluates the Q1/P0 hex8 at current nodal positions `x` (m).
+///
+/// `fibre`, when given, adds the muscle term with its reference direction and activation.
+/// Fails with [`ElementError::Inverted`] when det F ≤ 0 at any Gauss point (the caller names the
+/// element).
+pub fn evaluate(
+    geom: &ElementGeometry,
+    x: &[Vec3; 8],
+    tissue: &TissueMaterial,
+    fibre: Option<&FibreState<'_>>,
+    want_tangent: bool,
+    out: &mut ElementOutput,
+) -> Result<(), ElementError> {
+    // Pass 1: deformation gradients and the mean dilatation.
+    let mut fs = [Mat3::zeros(); 8];
+    let mut dets = [0.0; 8];
+    let mut v = 0.0;
+    let mut min_det = f64::INFINITY;
+    for g in 0..8 {
+        let mut f = Mat3::zeros();
+        for a in 0..8 {
+            f += x[a] * geom.grad[g][a].transpose();
+        }
+        let det = f.determinant();
+        if !(det > 0.0) || !det.is_finite() {
+            return Err(ElementError::Inverted {
+                gauss: g,
+                det_f: det,
+            });
+        }
+        min_det = min_det.min(det);
+        fs[g] = f;
+        dets[g] = det;
+        v += geom.wdet[g] * det;
+    }
+    let vol0 = geom.volume;
+    let theta = v / vol0;
+    let (u, p, dp) = tissue.volumetric(theta);
+
+    out.force = [0.0; 24];
+    if want_tangent {
+        out.tangent = [0.0; 576];
+    }
+    let mut dv = [0.0; 24];
+    let mut energy = vol0 * u;
+
+    for g in 0..8 {
+        let f = &fs[g];
+        let w = geom.wdet[g];
+        let c = f.transpose() * f;
+        let r = tissue.response(&c, fibre, false, want_tangent);
+        energy += w * r.energy;
+        let gr = &geom.grad[g];
+        // B_a (6×3): δE (engineering shears) = B_a δx_a.
+        let mut b = [[[0.0; 3]; 6]; 8];
+        for a in 0..8 {
+            let ga = &gr[a];
+            for i in 0..3 {
+                b[a][0][i] = f[(i, 0)] * ga[0];
+                b[a][1][i] = f[(i, 1)] * ga[1];
+                b[a][2][i] = f[(i, 2)] * ga[2];
+                b[a][3][i] = f[(i, 0)] * ga[1] + f[(i, 1)] * ga[0];
+                b[a][4][i] = f[(i, 1)] * ga[2] + f[(i, 2)] * ga[1];
+                b[a][5][i] = f[(i, 0)] * ga[2] + f[(i, 2)] * ga[0];
+            }
+        }
+        let s = &r.stress;
+        let sv = [
+            s[(0, 0)],
+            s[(1, 1)],
+            s[(2, 2)],
+            s[(0, 1)],
+            s[(1, 2)],
+            s[(0, 2)],
+        ];
+        // Spatial gradients g_a = F⁻ᵀ ∇_X N_a for the volumetric terms.
+        let finv_t = f.try_inverse().unwrap_or_else(Mat3::zeros).transpose();
+        let wj = w * dets[g];
+        let mut gs = [Vec3::zeros(); 8];
+        for a in 0..8 {
+            gs[a] = finv_t * gr[a];
+            for i in 0..3 {
+                let mut fi = 0.0;
+                for k in 0..6 {
+                    fi += b[a][k][i] * sv[k];
+                }
+                out.force[3 * a + i] += w * fi;
+                dv[3 * a + i] += wj * gs[a][i];
+            }
+        }
+        if want_tangent {
+            // ℂB_b (6×3) per node, scaled by w.
+            let mut cb = [[[0.0; 3]; 6]; 8];
+            for bn in 0..8 {
+                for k in 0..6 {
+                    for j in 0..3 {
+                        let mut acc = 0.0;
+                        for l in 0..6 {
+                            acc += r.tangent[k][l] * b[bn][l][j];
+                        }
+                        cb[bn][k][j] = w * acc;
+                    }
+                }
+            }
+            let sg: [Vec3; 8] = std::array::from_fn(|bn| s * gr[bn]);
+            let pwj = p * wj;
+            for a in 0..8 {
+                for bn in a..8 {
+                    let geo = w * gr[a].dot(&sg[bn]);
+                    for i in 0..3 {
+                        let row = (3 * a + i) * 24 + 3 * bn;
+                        for j in 0..3 {
+                            let mut m = 0.0;
+                            for k in 0..6 {
+                                m += b[a][k][i] * cb[bn][k][j];
+                            }
+                            if i == j {
+                                m += geo;
+                            }
+                            // p ∂²v: J (g_ai g_bj − g_aj g_bi).
+                            m += pwj * (gs[a][i] * gs[bn][j] - gs[a][j] * gs[bn][i]);
+                            out.tangent[row + j] += m;
+                        }
+                    }
+                }
+            }
+        }
+    }
+    for (k, d) in dv.iter().enumerate() {
+        out.force[k] += p * d;
+    }
+    if want_tangent {
+        let c = dp / vol0;
+        for r in 0..24 {
+            let a = r / 3;
+            for col in (3 * a)..24 {
+                out.tangent[r * 24 + col] += c * dv[r] * dv[col];
+            }
+        }
+        // Mirror the upper block triangle (node pairs b ≥ a) into the lower one.
+        for r in 0..24 {
+            for col in 0..(3 * (r / 3)) {
+                out.tangent[r * 24 + col] = out.tangent[col * 24 + r];
+            }
+        }
+    }
+    out.energy = energy;
+    out.min_det_f = min_det;
+    out.theta = theta;
+    Ok(())
+}
+
+/// Consistent mass of one element as 8×8 scalars m_ab = ρ ∫ N_a N_b dV (kg), row-major; the
+/// 24×24 mass is m_ab I₃. Uses the 2×2×2 rule (exact for the trilinear product on parallelepipeds).
+pub fn consistent_mass(geom: &ElementGeometry, density: f64) -> [f64; 64] {
+    let gp = gauss_points();
+    let mut m = [0.0; 64];
+    for g in 0..8 {
+        let n = shape_functions(&gp[g]);
+        for a in 0..8 {
+            for b in 0..8 {
+                m[a * 8 + b] += density * geom.wdet[g] * n[a] * n[b];
+            }
+        }
+    }
+    m
+}
