@@ -3,4 +3,13 @@
 
 pub mod contributor;
 pub use contributor::{ForceContributor, GradientSink};
+pub mod error;
 pub mod hex8;
+pub mod integrate;
+pub mod linsolve;
+pub mod model;
+pub use error::{ModelError, StepError};
+pub use model::{
+    ElementMaterial, ElementMuscle, Model, ModelSpec, ModelState, NodeConstraint, StepReport,
+};
+pub mod bench_cube;

@@ -1,0 +1,115 @@
+//! Typed errors of model construction and stepping. Every error names what is wrong: the element,
+//! node, parameter or stage.
+
+use super::linsolve::LinearSolveError;
+use crate::material::MaterialError;
+
+/// Why a [`super::Model`] could not be built.
+#[derive(Debug, Clone, PartialEq)]
+pub enum ModelError {
+    /// An element references a node that does not exist.
+    NodeIndex {
+        /// Element index.
+        element: usize,
+        /// The bad node index.
+        node: usize,
+    },
+    /// An element is inverted, degenerate or not finite in the reference configuration.
+    BadElement {
+        /// Element index.
+        element: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A material constant of an element is invalid.
+    Material {
+        /// Element index.
+        element: usize,
+        /// The parameter and its value.
+        error: MaterialError,
+    },
+    /// A model-level parameter is invalid (density, damping, gravity, activation index…).
+    Parameter {
+        /// Name of the parameter.
+        name: String,
+        /// What is wrong.
+        reason: String,
+    },
+    /// A node's constraint is invalid (unknown body, non-finite position…).
+    Constraint {
+        /// Node index.
+        node: usize,
+        /// What is wrong.
+        reason: String,
+    },
+    /// The sparse analysis failed.
+    Linear(LinearSolveError),
+}
+
+impl std::fmt::Display for ModelError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            ModelError::NodeIndex { element, node } => {
+                write!(f, "element {element} references missing node {node}")
+            }
+            ModelError::BadElement { element, reason } => write!(f, "element {element}: {reason}"),
+            ModelError::Material { element, error } => write!(f, "element {element}: {error}"),
+            ModelError::Parameter { name, reason } => write!(f, "parameter {name}: {reason}"),
+            ModelError::Constraint { node, reason } => write!(f, "node {node}: {reason}"),
+            ModelError::Linear(e) => write!(f, "{e}"),
+        }
+    }
+}
+impl std::error::Error for ModelError {}
+
+/// Why a time step or a static solve failed. The model is left at its state before the call.
+#[derive(Debug, Clone, PartialEq)]
+pub enum StepError {
+    /// det F ≤ 0 at a Gauss point of this element (after the deepest sub-step).
+    ElementInverted {
+        /// Element index.
+        element: usize,
+        /// The offending det F.
+        det_f: f64,
+    },
+    /// Newton did not reach the tolerance.
+    NewtonFailed {
+        /// Iterations taken.
+        iterations: usize,
+        /// Final relative residual ‖R‖/‖R₀‖.
+        relative_residual: f64,
+    },
+    /// A non-finite value appeared (named stage).
+    NonFinite {
+        /// Where it appeared.
+        what: String,
+    },
+    /// The linear system could not be solved.
+    Linear(LinearSolveError),
+    /// An input (step size, load, activation) is invalid.
+    Input {
+        /// What is wrong.
+        what: String,
+    },
+}
+
+impl std::fmt::Display for StepError {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            StepError::ElementInverted { element, det_f } => {
+                write!(f, "element {element} inverted (det F = {det_f:e})")
+            }
+            StepError::NewtonFailed {
+                iterations,
+                relative_residual,
+            } => write!(
+                f,
+                "Newton did not converge in {iterations} iterations (relative residual {relative_residual:e})"
+            ),
+            StepError::NonFinite { what } => write!(f, "non-finite value in {what}"),
+            StepError::Linear(e) => write!(f, "{e}"),
+            StepError::Input { what } => write!(f, "invalid input: {what}"),
+        }
+    }
+}
+impl std::error::Error for StepError {}

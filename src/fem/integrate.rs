@@ -1,0 +1,301 @@
+//! Solution procedures on a [`Model`]: backward-Euler time steps (linearly implicit or full
+//! Newton) with rejection and halving, and a load-stepped static equilibrium solve.
+//!
+//! Backward Euler on positions x and velocities v = (x − xₙ)/h:
+//!   R(x) = M (x − xₙ − h vₙ)/h² + α M (x − xₙ)/h + β K(x)(x − xₙ)/h + f_int(x) + ∇E(x) − f_ext = 0,
+//! (plus the rigid-body rows M_q(q)(q − qₙ − h q̇ₙ)/h² − Q(q, q̇) + Gᵀ F), with the Jacobian
+//!   A = M (1/h² + α/h) + (1 + β/h) K + ∇²E (+ body terms).
+//! The linearly implicit mode takes exactly one Newton step from x = xₙ, which is the classical
+//! (M + hC + h²K) vₙ₊₁ = M vₙ − h (f(xₙ) − f_ext) of the reference toolkit. Full Newton iterates
+//! with a backtracking line search on ‖R‖ until ‖R‖ ≤ tol·‖R₀‖.
+//!
+//! A step attempt is rejected when an element inverts (det F ≤ 0 at a Gauss point), Newton fails,
+//! the linear solve fails or a value is not finite; the attempt is rolled back exactly (positions,
+//! coordinates and contributor states are restored from copies) and replaced by two half steps,
+//! down to `SolverSettings::max_substep_depth`. Prescribed positions move linearly over the step.
+
+use super::error::StepError;
+use super::model::{Model, Regime, StepReport};
+use crate::config::IntegrationMode;
+
+/// Smallest line-search fraction before the step is taken anyway.
+const MIN_LINE_SEARCH: f64 = 1.0 / 64.0;
+
+impl Model {
+    /// Advances by `dt` in ⌈dt / step_size⌉ equal backward-Euler steps (each sub-stepped on
+    /// failure). On error the model is left at the last accepted step, whose time
+    /// [`Model::time`] reports; use [`Model::save_state`] beforehand for a full rollback.
+    pub fn advance(&mut self, dt: f64) -> Result<StepReport, StepError> {
+        if !(dt > 0.0 && dt.is_finite()) {
+            return Err(StepError::Input {
+                what: format!("advance: dt = {dt}"),
+            });
+        }
+        let n = (dt / self.settings.step_size * (1.0 - 1e-12))
+            .ceil()
+            .max(1.0) as usize;
+        let h = dt / n as f64;
+        let mut total = StepReport::default();
+        for _ in 0..n {
+            let r = self.step(h)?;
+            total.steps += r.steps;
+            total.rejected += r.rejected;
+            total.newton_iterations += r.newton_iterations;
+            total.relative_residual = r.relative_residual;
+            total.max_volume_change = r.max_volume_change;
+            total.min_det_f = r.min_det_f;
+            total.dropped_hessian_blocks += r.dropped_hessian_blocks;
+        }
+        Ok(total)
+    }
+
+    /// One backward-Euler step of size `h` (s), in the mode of [`Model::settings`]. On failure
+    /// (after the deepest halving) the model is restored exactly to its state before the call.
+    pub fn step(&mut self, h: f64) -> Result<StepReport, StepError> {
+        if !(h > 0.0 && h.is_finite()) {
+            return Err(StepError::Input {
+                what: format!("step size {h}"),
+            });
+        }
+        self.x_start.copy_from_slice(&self.x_n);
+        self.v_start.copy_from_slice(&self.v_n);
+        self.q_start.copy_from_slice(&self.q_n);
+        self.qd_start.copy_from_slice(&self.qd_n);
+        let t_start = self.time;
+        let saved: Vec<Vec<f64>> = self.contributors.iter().map(|c| c.state()).collect();
+        let mut report = StepReport::default();
+        match self.substep(h, 1.0 / h, 0.0, 0, &mut report) {
+            Ok(()) => {
+                let (min_det, max_dv) = self.check_inversion()?;
+                report.min_det_f = min_det;
+                report.max_volume_change = max_dv;
+                report.dropped_hessian_blocks = self.dropped;
+                Ok(report)
+            }
+            Err(e) => {
+                self.x_n.copy_from_slice(&self.x_start);
+                self.x.copy_from_slice(&self.x_start);
+                self.v_n.copy_from_slice(&self.v_start);
+                self.q_n.copy_from_slice(&self.q_start);
+                self.q.copy_from_slice(&self.q_start);
+                self.qd_n.copy_from_slice(&self.qd_start);
+                self.time = t_start;
+                for (c, s) in self.contributors.iter_mut().zip(&saved) {
+                    c.set_state(s);
+                }
+                self.update_attached();
+                Err(e)
+            }
+        }
+    }
+
+    /// Takes the sub-step of size `h` that starts at step fraction `theta0` (fractions scale
+    /// with `inv_total` = 1/H), halving on failure.
+    fn substep(
+        &mut self,
+        h: f64,
+        inv_total: f64,
+        theta0: f64,
+        depth: usize,
+        report: &mut StepReport,
+    ) -> Result<(), StepError> {
+        let theta1 = theta0 + h * inv_total;
+        let saved: Vec<Vec<f64>> = self.contributors.iter().map(|c| c.state()).collect();
+        match self.attempt(h, theta1.min(1.0), report) {
+            Ok(()) => {
+                report.steps += 1;
+                Ok(())
+            }
+            Err(e) => {
+                // Exact rollback of the attempt.
+                self.x.copy_from_slice(&self.x_n);
+                self.q.copy_from_slice(&self.q_n);
+                for (c, s) in self.contributors.iter_mut().zip(&saved) {
+                    c.set_state(s);
+                }
+                self.update_attached();
+                if depth >= self.settings.max_substep_depth || matches!(e, StepError::Input { .. })
+                {
+                    return Err(e);
+                }
+                report.rejected += 1;
+                self.substep(0.5 * h, inv_total, theta0, depth + 1, report)?;
+                self.substep(
+                    0.5 * h,
+                    inv_total,
+                    theta0 + 0.5 * h * inv_total,
+                    depth + 1,
+                    report,
+                )
+            }
+        }
+    }
+
+    /// One backward-Euler attempt from (xₙ, vₙ, qₙ, q̇ₙ); accepts it on success.
+    fn attempt(&mut self, h: f64, theta: f64, report: &mut StepReport) -> Result<(), StepError> {
+        self.x.copy_from_slice(&self.x_n);
+        self.q.copy_from_slice(&self.q_n);
+        // Prescribed positions at the end of this sub-step, interpolated from the step start.
+        let start = std::mem::take(&mut self.x_start);
+        self.apply_prescribed(theta, Some(&start));
+        self.x_start = start;
+        self.update_attached();
+        let regime = Regime::Dynamic { h };
+        match self.settings.mode {
+            IntegrationMode::LinearlyImplicit => {
+                self.assemble(regime, true)?;
+                self.solve_newton_direction()?;
+                report.newton_iterations += 1;
+                self.x_iter.copy_from_slice(&self.x);
+                self.q_iter.copy_from_slice(&self.q);
+                self.set_trial(1.0);
+                if self.x.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+                    return Err(StepError::NonFinite {
+                        what: "positions".into(),
+                    });
+                }
+                self.check_inversion()?;
+                report.relative_residual = 0.0;
+            }
+            IntegrationMode::FullNewton => {
+                report.relative_residual = self.newton(regime, report)?;
+            }
+        }
+        // Accept.
+        let inv_h = 1.0 / h;
+        for i in 0..self.x.len() {
+            self.v_n[i] = (self.x[i] - self.x_n[i]) * inv_h;
+        }
+        for k in 0..self.q.len() {
+            self.qd_n[k] = (self.q[k] - self.q_n[k]) * inv_h;
+        }
+        self.x_n.copy_from_slice(&self.x);
+        self.q_n.copy_from_slice(&self.q);
+        self.time += h;
+        for c in self.contributors.iter_mut() {
+            c.accept_step(&self.x);
+        }
+        Ok(())
+    }
+
+    /// Newton with backtracking line search from the current x, q. Returns ‖R‖/‖R₀‖.
+    pub(crate) fn newton(
+        &mut self,
+        regime: Regime,
+        report: &mut StepReport,
+    ) -> Result<f64, StepError> {
+        let tol = self.settings.tolerance;
+        let floor = 1e-12 * self.force_scale.max(f64::MIN_POSITIVE);
+        self.assemble(regime, true)?;
+        let r0 = self.residual_norm();
+        let mut rn = r0;
+        if r0 <= floor {
+            return Ok(0.0);
+        }
+        for it in 0..self.settings.max_newton_iterations {
+            self.solve_newton_direction()?;
+            report.newton_iterations += 1;
+            self.x_iter.copy_from_slice(&self.x);
+            self.q_iter.copy_from_slice(&self.q);
+            let mut s = 1.0;
+            loop {
+                self.set_trial(s);
+                match self.assemble(regime, true) {
+                    Ok(()) => {
+                        let rt = self.residual_norm();
+                        if rt <= (1.0 - 1e-4 * s) * rn || s <= MIN_LINE_SEARCH {
+                            rn = rt;
+                            break;
+                        }
+                    }
+                    Err(e @ (StepError::ElementInverted { .. } | StepError::NonFinite { .. })) => {
+                        if s <= MIN_LINE_SEARCH {
+                            return Err(e);
+                        }
+                    }
+                    Err(e) => return Err(e),
+                }
+                s *= 0.5;
+            }
+            if rn <= tol * r0 || rn <= floor {
+                return Ok(rn / r0);
+            }
+            let _ = it;
+        }
+        Err(StepError::NewtonFailed {
+            iterations: self.settings.max_newton_iterations,
+            relative_residual: rn / r0,
+        })
+    }
+
+    /// Static equilibrium with load stepping: for λ = 1/n, 2/n, …, 1 calls `ramp(model, λ)` (which
+    /// sets prescribed positions, loads, activations for load level λ), then solves
+    /// f_int + ∇E − f_ext − Q = 0 by Newton (line search, `settings.tolerance`). A failed load
+    /// step is rolled back and its increment halved (down to 2^−max_substep_depth of 1/n).
+    /// Velocities are zeroed; time does not advance. On failure the model is left at the
+    /// last accepted load level: `ramp` is called again with that λ and the positions are the
+    /// equilibrium found there.
+    pub fn solve_static(
+        &mut self,
+        load_steps: usize,
+        ramp: &mut dyn FnMut(&mut Model, f64) -> Result<(), StepError>,
+    ) -> Result<StepReport, StepError> {
+        let n = load_steps.max(1);
+        let mut report = StepReport::default();
+        let base = 1.0 / n as f64;
+        let mut dl = base;
+        let mut lam = 0.0;
+        self.v_n.iter_mut().for_each(|v| *v = nalgebra::zero());
+        self.qd_n.iter_mut().for_each(|v| *v = 0.0);
+        while lam < 1.0 - 1e-12 {
+            let target = (lam + dl).min(1.0);
+            let saved: Vec<Vec<f64>> = self.contributors.iter().map(|c| c.state()).collect();
+            let result = ramp(self, target).and_then(|_| {
+                self.x.copy_from_slice(&self.x_n);
+                self.q.copy_from_slice(&self.q_n);
+                self.apply_prescribed(1.0, None);
+                self.update_attached();
+                self.newton(Regime::Static, &mut report)
+            });
+            match result {
+                Ok(rel) => {
+                    report.steps += 1;
+                    report.relative_residual = rel;
+                    self.x_n.copy_from_slice(&self.x);
+                    self.q_n.copy_from_slice(&self.q);
+                    for c in self.contributors.iter_mut() {
+                        c.accept_step(&self.x);
+                    }
+                    lam = target;
+                    // Grow back towards the nominal increment after a success.
+                    dl = (2.0 * dl).min(base);
+                }
+                Err(e) => {
+                    self.x.copy_from_slice(&self.x_n);
+                    self.q.copy_from_slice(&self.q_n);
+                    for (c, s) in self.contributors.iter_mut().zip(&saved) {
+                        c.set_state(s);
+                    }
+                    self.update_attached();
+                    report.rejected += 1;
+                    dl *= 0.5;
+                    if matches!(e, StepError::Input { .. })
+                        || dl < base / (1u64 << self.settings.max_substep_depth.min(60)) as f64
+                    {
+                        // Back to the last accepted load level.
+                        let _ = ramp(self, lam);
+                        self.x.copy_from_slice(&self.x_n);
+                        self.apply_prescribed(1.0, None);
+                        self.update_attached();
+                        return Err(e);
+                    }
+                }
+            }
+        }
+        let (min_det, max_dv) = self.check_inversion()?;
+        report.min_det_f = min_det;
+        report.max_volume_change = max_dv;
+        report.dropped_hessian_blocks = self.dropped;
+        Ok(report)
+    }
+}
