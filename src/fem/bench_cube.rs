@@ -78,7 +78,7 @@ impl CubeResult {
             "newton_iteration_s": self.newton_iteration_s,
             "assemble_s": self.stages_s[0],
             "factorize_s": self.stages_s[1],
-            "solve_s": self.stages_s[2],
+            "linear_solve_s": self.stages_s[2],
         })
         .to_string()
     }

@@ -2,10 +2,11 @@
 //! Newton) with rejection and halving, and a load-stepped static equilibrium solve.
 //!
 //! Backward Euler on positions x and velocities v = (x − xₙ)/h:
-//!   R(x) = M (x − xₙ − h vₙ)/h² + α M (x − xₙ)/h + β K(x)(x − xₙ)/h + f_int(x) + ∇E(x) − f_ext = 0,
+//!   R(x) = M (x − xₙ − h vₙ)/h² + α M (x − xₙ)/h + β K⁰(x − xₙ)/h + f_int(x) + ∇E(x) − f_ext = 0,
 //! (plus the rigid-body rows M_q(q)(q − qₙ − h q̇ₙ)/h² − Q(q, q̇) + Gᵀ F), with the Jacobian
 //!   A = M (1/h² + α/h) + (1 + β/h) K + ∇²E (+ body terms).
-//! The linearly implicit mode takes exactly one Newton step from x = xₙ, which is the classical
+//! K⁰ is the reduced tissue stiffness at the step's first iterate (so the Jacobian is exact);
+//! damping acts on the unknowns, not on prescribed motion. The linearly implicit mode takes exactly one Newton step from x = xₙ, which is the classical
 //! (M + hC + h²K) vₙ₊₁ = M vₙ − h (f(xₙ) − f_ext) of the reference toolkit. Full Newton iterates
 //! with a backtracking line search on ‖R‖ until ‖R‖ ≤ tol·‖R₀‖.
 //!
@@ -143,7 +144,7 @@ impl Model {
         let regime = Regime::Dynamic { h };
         match self.settings.mode {
             IntegrationMode::LinearlyImplicit => {
-                self.assemble(regime, true)?;
+                self.assemble(regime, true, true)?;
                 self.solve_newton_direction()?;
                 report.newton_iterations += 1;
                 self.x_iter.copy_from_slice(&self.x);
@@ -186,7 +187,7 @@ impl Model {
     ) -> Result<f64, StepError> {
         let tol = self.settings.tolerance;
         let floor = 1e-12 * self.force_scale.max(f64::MIN_POSITIVE);
-        self.assemble(regime, true)?;
+        self.assemble(regime, true, true)?;
         let r0 = self.residual_norm();
         let mut rn = r0;
         if r0 <= floor {
@@ -200,7 +201,7 @@ impl Model {
             let mut s = 1.0;
             loop {
                 self.set_trial(s);
-                match self.assemble(regime, true) {
+                match self.assemble(regime, true, false) {
                     Ok(()) => {
                         let rt = self.residual_norm();
                         if rt <= (1.0 - 1e-4 * s) * rn || s <= MIN_LINE_SEARCH {

@@ -10,6 +10,7 @@ pub mod linsolve;
 pub mod model;
 pub use error::{ModelError, StepError};
 pub use model::{
-    ElementMaterial, ElementMuscle, Model, ModelSpec, ModelState, NodeConstraint, StepReport,
+    ElementMaterial, ElementMuscle, Model, ModelSpec, ModelState, NodeConstraint, Regime,
+    StepReport,
 };
 pub mod bench_cube;

@@ -246,11 +246,14 @@ pub struct StepReport {
 
 /// How the residual is formed.
 #[derive(Debug, Clone, Copy, PartialEq)]
-pub(crate) enum Regime {
+pub enum Regime {
     /// Equilibrium: R = f_int + ∇E − f_ext.
     Static,
     /// Backward Euler with step h.
-    Dynamic { h: f64 },
+    Dynamic {
+        /// Step size (s).
+        h: f64,
+    },
 }
 
 /// The finite-element model and its solver workspace. See the module docs for the formulation
@@ -279,6 +282,11 @@ pub struct Model {
     pub(crate) lumped_mass: Vec<f64>,
     pub(crate) consistent_mass: Vec<[f64; 64]>,
     pub(crate) values: Vec<f64>,
+    /// Reduced tissue stiffness K(x⁰) at the first iterate of the current step (Rayleigh β term).
+    pub(crate) kvals: Vec<f64>,
+    /// Reduced unknowns at the start of the step, and scratch.
+    pub(crate) u_n: Vec<f64>,
+    pub(crate) u_tmp: Vec<f64>,
     pub(crate) solver: SymmetricSolver,
     pub(crate) residual: Vec<f64>,
     pub(crate) delta: Vec<f64>,
@@ -666,6 +674,9 @@ impl Model {
             lumped_mass,
             consistent_mass,
             values: vec![0.0; nnz],
+            kvals: vec![0.0; nnz],
+            u_n: vec![0.0; n_dofs],
+            u_tmp: vec![0.0; n_dofs],
             solver,
             residual: vec![0.0; n_dofs],
             delta: vec![0.0; n_dofs],
@@ -1005,6 +1016,67 @@ impl Model {
         Ok(())
     }
 
+    // ----- system access (verification, custom solvers) ---------------------------------------
+
+    /// The current unknowns u (free node components in node order, then body coordinates).
+    pub fn unknowns(&self, out: &mut Vec<f64>) {
+        out.clear();
+        out.resize(self.map.n_dofs, 0.0);
+        gather(&self.map, &self.x, &self.q, out);
+    }
+
+    /// Sets the current unknowns (attached nodes follow their bodies; held components are left
+    /// as they are). This changes the trial state only: the step start (xₙ, vₙ) is untouched.
+    pub fn set_unknowns(&mut self, u: &[f64]) -> Result<(), StepError> {
+        if u.len() != self.map.n_dofs || u.iter().any(|v| !v.is_finite()) {
+            return Err(StepError::Input {
+                what: "set_unknowns: wrong length or non-finite".into(),
+            });
+        }
+        self.delta.copy_from_slice(u);
+        self.x_iter.iter_mut().for_each(|v| *v = Vec3::zeros());
+        self.q_iter.iter_mut().for_each(|v| *v = 0.0);
+        self.set_trial(1.0);
+        Ok(())
+    }
+
+    /// Evaluates the reduced residual (and, when `want_matrix`, the reduced matrix) at the current
+    /// unknowns: `Regime::Static` gives R = Gᵀ(f_int + ∇E − f_ext) − Q, `Regime::Dynamic { h }`
+    /// the backward-Euler residual from the last accepted state. With `want_matrix` in the
+    /// dynamic regime the Rayleigh stiffness K used by the damping force is (re)captured at the
+    /// current unknowns, as at the first iterate of a step. Returns R.
+    pub fn evaluate(&mut self, regime: Regime, want_matrix: bool) -> Result<&[f64], StepError> {
+        self.assemble(regime, want_matrix, want_matrix)?;
+        Ok(&self.residual)
+    }
+
+    /// The reduced matrix's lower triangle in CSC form: (column pointers, row indices, values)
+    /// from the last evaluation with `want_matrix`.
+    pub fn matrix_lower(&self) -> (&[usize], &[usize], &[f64]) {
+        (&self.map.col_ptr, &self.map.row_idx, &self.values)
+    }
+
+    /// Matrix entry (r, c) of the last evaluation (0 outside the pattern).
+    pub fn matrix_entry(&self, r: usize, c: usize) -> f64 {
+        let s = self.map.slot(r, c);
+        if s == NONE {
+            0.0
+        } else {
+            self.values[s as usize]
+        }
+    }
+
+    /// Index of the first unknown of body `b`.
+    pub fn body_dof_start(&self, b: usize) -> usize {
+        self.map.body_start[b]
+    }
+
+    /// The unknown of component `c` of node `n`, if it is one.
+    pub fn node_dof(&self, n: usize, c: usize) -> Option<usize> {
+        let d = self.map.node_dof[n][c];
+        (d != NONE && self.map.attach[n].is_none()).then_some(d as usize)
+    }
+
     // ----- internals ---------------------------------------------------------------------------
 
     pub(crate) fn q_offset(&self, b: usize) -> usize {
@@ -1085,53 +1157,44 @@ impl Model {
 
     /// Assembles the nodal forces, the reduced residual and (when `want_matrix`) the reduced
     /// matrix at the current positions `x` and coordinates `q`.
-    pub(crate) fn assemble(&mut self, regime: Regime, want_matrix: bool) -> Result<(), StepError> {
+    ///
+    /// Rayleigh stiffness damping is β K⁰ (u − uₙ)/h with K⁰ the reduced tissue stiffness at the
+    /// first iterate of the step (`capture`), so the backward-Euler Jacobian stays exact; in the
+    /// linearly implicit step this is the classical β K(xₙ) term.
+    pub(crate) fn assemble(
+        &mut self,
+        regime: Regime,
+        want_matrix: bool,
+        capture: bool,
+    ) -> Result<(), StepError> {
         let t0 = Instant::now();
         if want_matrix {
             self.values.iter_mut().for_each(|v| *v = 0.0);
         }
+        let capture =
+            capture && want_matrix && self.beta > 0.0 && matches!(regime, Regime::Dynamic { .. });
+        if capture {
+            self.kvals.iter_mut().for_each(|v| *v = 0.0);
+        }
         self.node_force.iter_mut().for_each(|f| *f = Vec3::zeros());
-        let (kf, mf, dampk, inv_h) = match regime {
-            Regime::Static => (1.0, 0.0, 0.0, 0.0),
-            Regime::Dynamic { h } => (
-                1.0 + self.beta / h,
-                1.0 / (h * h) + self.alpha / h,
-                self.beta,
-                1.0 / h,
-            ),
+        let (mf, inv_h) = match regime {
+            Regime::Static => (0.0, 0.0),
+            Regime::Dynamic { h } => (1.0 / (h * h) + self.alpha / h, 1.0 / h),
         };
+        let kf = 1.0;
         let dynamic = matches!(regime, Regime::Dynamic { .. });
         let mut out = ElementOutput::default();
         let mut energy = 0.0;
         let mut max_dv = 0.0f64;
         let mut min_det = f64::INFINITY;
-        // Damping and inertia need the element tangent even for a residual-only evaluation.
-        let need_k = want_matrix || (dynamic && dampk > 0.0);
         for e in 0..self.elements.len() {
-            self.eval_element(e, need_k, &mut out)?;
+            self.eval_element(e, want_matrix, &mut out)?;
             energy += out.energy;
             max_dv = max_dv.max((out.theta - 1.0).abs());
             min_det = min_det.min(out.min_det_f);
             let el = self.elements[e];
             let mut fe = out.force;
             if dynamic {
-                let mut ve = [0.0; 24];
-                for a in 0..8 {
-                    let v = (self.x[el[a]] - self.x_n[el[a]]) * inv_h;
-                    ve[3 * a] = v.x;
-                    ve[3 * a + 1] = v.y;
-                    ve[3 * a + 2] = v.z;
-                }
-                if dampk > 0.0 {
-                    // Rayleigh stiffness damping β K(x) v; its Jacobian uses β K/h (the
-                    // derivative of K along v is neglected: exact in the linearly implicit step,
-                    // a quasi-Newton term in full Newton that the residual test still judges).
-                    for r in 0..24 {
-                        let row = &out.tangent[r * 24..r * 24 + 24];
-                        let s: f64 = row.iter().zip(&ve).map(|(k, v)| k * v).sum();
-                        fe[r] += dampk * s;
-                    }
-                }
                 if self.settings.mass == MassKind::Consistent {
                     let m = &self.consistent_mass[e];
                     let h = 1.0 / inv_h;
@@ -1159,6 +1222,11 @@ impl Model {
                 } else {
                     0.0
                 };
+                let target: &mut [f64] = if capture {
+                    &mut self.kvals
+                } else {
+                    &mut self.values
+                };
                 if self.elem_fast[e] {
                     let slots = &self.elem_slots[self.elem_slot_start[e]..];
                     let mut k = 0;
@@ -1167,11 +1235,7 @@ impl Model {
                             let s = slots[k];
                             k += 1;
                             if s != NONE {
-                                let mut v = kf * out.tangent[p * 24 + qq];
-                                if cm != 0.0 && p % 3 == qq % 3 {
-                                    v += cm * self.consistent_mass[e][(p / 3) * 8 + qq / 3];
-                                }
-                                self.values[s as usize] += v;
+                                target[s as usize] += kf * out.tangent[p * 24 + qq];
                             }
                         }
                     }
@@ -1184,10 +1248,30 @@ impl Model {
                                     h[(i, j)] = kf * out.tangent[(3 * a + i) * 24 + 3 * b + j];
                                 }
                             }
-                            if cm != 0.0 {
-                                h += Mat3::identity() * (cm * self.consistent_mass[e][a * 8 + b]);
+                            self.map.scatter_block(target, el[a], el[b], &h);
+                        }
+                    }
+                }
+                if cm != 0.0 {
+                    let m = &self.consistent_mass[e];
+                    if self.elem_fast[e] {
+                        let slots = &self.elem_slots[self.elem_slot_start[e]..];
+                        let mut k = 0;
+                        for p in 0..24 {
+                            for qq in p..24 {
+                                let s = slots[k];
+                                k += 1;
+                                if s != NONE && p % 3 == qq % 3 {
+                                    self.values[s as usize] += cm * m[(p / 3) * 8 + qq / 3];
+                                }
                             }
-                            self.map.scatter_block(&mut self.values, el[a], el[b], &h);
+                        }
+                    } else {
+                        for a in 0..8 {
+                            for b in 0..8 {
+                                let hm = Mat3::identity() * (cm * m[a * 8 + b]);
+                                self.map.scatter_block(&mut self.values, el[a], el[b], &hm);
+                            }
                         }
                     }
                 }
@@ -1312,6 +1396,37 @@ impl Model {
                 }
             }
         }
+        // Rayleigh stiffness damping with the captured K⁰.
+        if dynamic && self.beta > 0.0 {
+            if capture {
+                gather(&self.map, &self.x_n, &self.q_n, &mut self.u_n);
+                let c = 1.0 + self.beta * inv_h;
+                for (v, k) in self.values.iter_mut().zip(&self.kvals) {
+                    *v += c * k;
+                }
+            } else if want_matrix {
+                let c = self.beta * inv_h;
+                for (v, k) in self.values.iter_mut().zip(&self.kvals) {
+                    *v += c * k;
+                }
+            }
+            gather(&self.map, &self.x, &self.q, &mut self.u_tmp);
+            for (t, n) in self.u_tmp.iter_mut().zip(&self.u_n) {
+                *t = (*t - n) * self.beta * inv_h;
+            }
+            let (cp, ri) = (&self.map.col_ptr, &self.map.row_idx);
+            for c in 0..self.map.n_dofs {
+                let uc = self.u_tmp[c];
+                for k in cp[c]..cp[c + 1] {
+                    let r = ri[k];
+                    let kv = self.kvals[k];
+                    self.residual[r] += kv * uc;
+                    if r != c {
+                        self.residual[c] += kv * self.u_tmp[r];
+                    }
+                }
+            }
+        }
         self.energy = energy;
         self.max_volume_change = max_dv;
         self.min_det_f = min_det;
@@ -1398,6 +1513,25 @@ impl Model {
             max_dv = max_dv.max((v / g.volume - 1.0).abs());
         }
         Ok((min_det, max_dv))
+    }
+}
+
+/// Writes the reduced unknowns of (x, q) into `out`.
+fn gather(map: &DofMap, x: &[Vec3], q: &[f64], out: &mut [f64]) {
+    for i in 0..x.len() {
+        if map.attach[i].is_some() {
+            continue;
+        }
+        for c in 0..3 {
+            let d = map.node_dof[i][c];
+            if d != NONE {
+                out[d as usize] = x[i][c];
+            }
+        }
+    }
+    if !q.is_empty() {
+        let s0 = map.body_start[0];
+        out[s0..].copy_from_slice(q);
     }
 }
 
