@@ -22,6 +22,7 @@ pub mod config;
 pub mod contact;
 pub mod face;
 pub mod fem;
+pub mod findings;
 pub mod jaw;
 pub mod material;
 pub mod mesh;

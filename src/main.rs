@@ -130,6 +130,25 @@ fn reproduce(args: &[String]) -> Result<(), String> {
         print!(" | {:>20.2}", (s / results.len() as f64).sqrt());
     }
     println!();
+    let named: Vec<(String, lipjaw::metrics::LipMetrics)> = results
+        .iter()
+        .map(|r| (r.name.clone(), r.metrics))
+        .collect();
+    let findings = match n {
+        1 => lipjaw::findings::experiment1(&named),
+        2 => lipjaw::findings::experiment2(&named, &[]),
+        _ => lipjaw::findings::experiment3(&named),
+    };
+    println!("Findings:");
+    for f in findings {
+        println!(
+            "  [{}] {}: {} ({})",
+            if f.holds { "holds" } else { "FAILS" },
+            f.id,
+            f.statement,
+            f.detail
+        );
+    }
     Ok(())
 }
 
@@ -155,6 +174,12 @@ fn main() -> ExitCode {
     let res = match args.get(1).map(|s| s.as_str()) {
         Some("reproduce") => reproduce(&args[2..]),
         Some("mesh") => mesh(&args[2..]),
+        Some("bench-cube") => {
+            return match lipjaw::fem::bench_cube::cli(&args[2..]) {
+                0 => ExitCode::SUCCESS,
+                c => ExitCode::from(c.clamp(1, 255) as u8),
+            };
+        }
         _ => Err(USAGE.to_string()),
     };
     match res {

@@ -1,10 +1,20 @@
 //! A scene built and stepped: the one code path shared by the CLI runner and the FMU.
 //!
-//! NOTE: the stepping internals are being filled in by the engine/face/jaw work; the public API
-//! below is the contract the FMU and the CLI rely on.
+//! A scene builds only what it names: with the jaw held at rest there is no rigid body and no jaw
+//! muscle; contacts that are switched off are not built.
 
+use crate::Vec3;
 use crate::config::SimulationConfig;
-use crate::metrics::LipMetrics;
+use crate::contact::{
+    ContactError, ContactParams, ContactSurface, NodeToSurfaceContact, TwoPassContact,
+};
+use crate::face::{FaceModel, NodeRole, build_face};
+use crate::fem::{
+    ElementMaterial, ElementMuscle, ForceContributor, Model, ModelSpec, ModelState, NodeConstraint,
+};
+use crate::jaw::{JawParams, Mandible};
+use crate::metrics::{LipMetrics, LipMetricsCalculator};
+use crate::rigid::RigidBodyDofs;
 use crate::scene::{JawMuscle, OoSet};
 use std::fmt;
 
@@ -137,30 +147,213 @@ impl SimState {
     }
 }
 
+/// What a scene built: the face model, the finite-element model and the metrics.
+struct Built {
+    face: FaceModel,
+    model: Model,
+    metrics: LipMetricsCalculator,
+    /// Rest position of the lower mid-incisor point (on the mandible) when the jaw is dynamic.
+    jaw: Option<JawProbe>,
+}
+
+/// Reads the jaw opening from the body's coordinates through [`RigidBodyDofs::map_point`].
+struct JawProbe {
+    upper_incisor: Vec3,
+    lower_incisor_rest: Vec3,
+}
+
+impl JawProbe {
+    fn opening_mm(&self, body: &dyn RigidBodyDofs, q: &[f64]) -> f64 {
+        let n = body.n_dofs();
+        let mut jac = vec![Vec3::zeros(); n];
+        let mut hess = vec![Vec3::zeros(); n * n];
+        let lower = body.map_point(q, &self.lower_incisor_rest, &mut jac, &mut hess);
+        ((self.upper_incisor - lower).norm()
+            - (self.upper_incisor - self.lower_incisor_rest).norm())
+            * 1e3
+    }
+}
+
 /// A built scene and its state.
 pub struct Simulation {
     config: SimulationConfig,
-    time: f64,
+    built: Built,
     oo_activation: [f64; 24],
     jaw_activation: [f64; 9],
     last_stats: StepStats,
-    counters: StageCounters,
+    metrics_s: std::cell::Cell<f64>,
+}
+
+fn config_error(parameter: &str, message: impl Into<String>) -> ConfigError {
+    ConfigError {
+        parameter: parameter.into(),
+        message: message.into(),
+    }
+}
+
+/// Checks the material and solver constants, naming the first bad one as the FMU does.
+fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
+    let m = &cfg.materials;
+    let t = &m.tissue;
+    let positive = [
+        ("material.c10", t.c10),
+        ("material.bulkModulus", t.bulk_modulus),
+        ("material.density", m.density),
+        ("material.sigmaMax", m.muscle.sigma_max),
+        ("material.lambdaStar", m.muscle.lambda_star),
+        ("solver.stepSize", cfg.solver.step_size),
+        ("solver.tolerance", cfg.solver.tolerance),
+    ];
+    for (name, v) in positive {
+        if !(v.is_finite() && v > 0.0) {
+            return Err(config_error(name, format!("{v} must be finite and > 0")));
+        }
+    }
+    let non_negative = [
+        ("material.c01", t.c01),
+        ("material.c11", t.c11),
+        ("material.c20", t.c20),
+        ("material.c02", t.c02),
+        ("material.c3", m.muscle.c3),
+        ("material.c4", m.muscle.c4),
+        ("material.rayleighAlpha", m.rayleigh_alpha),
+        ("material.rayleighBeta", m.rayleigh_beta),
+    ];
+    for (name, v) in non_negative {
+        if !(v.is_finite() && v >= 0.0) {
+            return Err(config_error(name, format!("{v} must be finite and ≥ 0")));
+        }
+    }
+    if m.muscle.lambda_star <= 1.0 {
+        return Err(config_error("material.lambdaStar", "must be > 1"));
+    }
+    if cfg.solver.max_newton_iterations == 0 {
+        return Err(config_error("solver.maxNewtonIterations", "must be ≥ 1"));
+    }
+    Ok(())
+}
+
+/// Builds the scene: only what the scene names.
+fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
+    validate(cfg)?;
+    let face = build_face(&cfg.anatomy, cfg.level)
+        .map_err(|e| config_error(&format!("anatomy.{}", e.parameter), e.to_string()))?;
+    let scene = cfg.scene;
+    let mat = &cfg.materials;
+    let rest = face.mesh.nodes.clone();
+
+    let materials: Vec<ElementMaterial> = face
+        .element_oo
+        .iter()
+        .zip(&face.fibre)
+        .map(|(oo, fibre)| ElementMaterial {
+            tissue: mat.tissue,
+            muscle: oo.map(|s| ElementMuscle {
+                law: mat.muscle,
+                fibre: *fibre,
+                activation_index: s.index(),
+            }),
+        })
+        .collect();
+
+    let mut bodies: Vec<Box<dyn RigidBodyDofs>> = Vec::new();
+    let mut jaw = None;
+    if scene.dynamic_jaw {
+        bodies.push(Box::new(Mandible::new(&cfg.anatomy, JawParams::default())));
+        jaw = Some(JawProbe {
+            upper_incisor: face.incisor_points.0,
+            lower_incisor_rest: face.incisor_points.1,
+        });
+    }
+    let constraints: Vec<NodeConstraint> = face
+        .node_role
+        .iter()
+        .zip(&rest)
+        .map(|(role, x)| match role {
+            NodeRole::Free => NodeConstraint::Free,
+            NodeRole::Skull => NodeConstraint::Fixed,
+            NodeRole::Mandible if scene.dynamic_jaw => {
+                NodeConstraint::Attached { body: 0, rest: *x }
+            }
+            NodeRole::Mandible => NodeConstraint::Fixed,
+        })
+        .collect();
+
+    let mut contributors: Vec<Box<dyn ForceContributor>> = Vec::new();
+    let cp = ContactParams::default();
+    let contact_err =
+        |e: ContactError| config_error("scene", format!("contact set-up failed: {e}"));
+    if scene.lip_teeth_contact {
+        let slaves = face.deep_free_nodes.clone();
+        let areas: Vec<f64> = slaves
+            .iter()
+            .map(|&n| face.node_area[n].max(1e-8))
+            .collect();
+        for (name, teeth) in [
+            ("lips-upper-teeth", &face.upper_teeth),
+            ("lips-lower-teeth", &face.lower_teeth),
+        ] {
+            let master = ContactSurface::from_triangles(teeth.triangles.clone());
+            let c = NodeToSurfaceContact::new(name, slaves.clone(), &areas, &master, &rest, cp)
+                .map_err(contact_err)?;
+            contributors.push(Box::new(c));
+        }
+    }
+    if scene.lip_lip_contact {
+        let upper = ContactSurface::from_triangles(face.upper_margin.triangles.clone());
+        let lower = ContactSurface::from_triangles(face.lower_margin.triangles.clone());
+        let c = TwoPassContact::new("lip-lip", &upper, &lower, &rest, cp).map_err(contact_err)?;
+        contributors.push(Box::new(c));
+    }
+
+    let mut spec = ModelSpec::new(face.mesh.clone(), ElementMaterial::default());
+    spec.materials = materials;
+    spec.density = mat.density;
+    spec.rayleigh_alpha = mat.rayleigh_alpha;
+    spec.rayleigh_beta = mat.rayleigh_beta;
+    spec.constraints = constraints;
+    spec.bodies = bodies;
+    spec.contributors = contributors;
+    spec.n_activations = 24;
+    spec.settings = cfg.solver;
+    let model = Model::new(spec).map_err(|e| config_error("model", e.to_string()))?;
+
+    // Mouth centre: the margin node pairs nearest the midline.
+    let mut pairs: Vec<(usize, usize)> = face
+        .upper_margin_nodes
+        .iter()
+        .copied()
+        .zip(face.lower_margin_nodes.iter().copied())
+        .collect();
+    pairs.sort_by(|a, b| rest[a.0].x.abs().total_cmp(&rest[b.0].x.abs()));
+    let mid = rest[pairs[0].0].x.abs();
+    pairs.retain(|p| (rest[p.0].x.abs() - mid).abs() < 1e-9);
+    let metrics = LipMetricsCalculator::new(
+        &rest,
+        face.upper_lip_nodes.clone(),
+        face.lower_lip_nodes.clone(),
+        pairs,
+        &face.boundary_quads,
+    );
+    Ok(Built {
+        face,
+        model,
+        metrics,
+        jaw,
+    })
 }
 
 impl Simulation {
     /// Builds the scene the configuration names (and nothing else).
     pub fn new(config: SimulationConfig) -> Result<Self, ConfigError> {
-        config.anatomy.validate().map_err(|e| ConfigError {
-            parameter: format!("anatomy.{}", e.parameter),
-            message: e.to_string(),
-        })?;
+        let built = build(&config)?;
         Ok(Self {
             config,
-            time: 0.0,
+            built,
             oo_activation: [0.0; 24],
             jaw_activation: [0.0; 9],
             last_stats: StepStats::default(),
-            counters: StageCounters::default(),
+            metrics_s: std::cell::Cell::new(0.0),
         })
     }
 
@@ -169,12 +362,27 @@ impl Simulation {
         &self.config
     }
 
-    /// Current time (s).
-    pub fn time(&self) -> f64 {
-        self.time
+    /// The face model (mesh, sets, fibres).
+    pub fn face(&self) -> &FaceModel {
+        &self.built.face
     }
 
-    /// Sets an OO set's activation (clamped to [0, 1] by the caller's policy; stored as given).
+    /// The finite-element model.
+    pub fn model(&self) -> &Model {
+        &self.built.model
+    }
+
+    /// Current node positions (m).
+    pub fn positions(&self) -> &[Vec3] {
+        self.built.model.positions()
+    }
+
+    /// Current time (s).
+    pub fn time(&self) -> f64 {
+        self.built.model.time()
+    }
+
+    /// Sets an OO set's activation (the caller clamps to [0, 1]).
     pub fn set_oo_activation(&mut self, set: OoSet, a: f64) {
         self.oo_activation[set.index()] = a;
     }
@@ -184,7 +392,7 @@ impl Simulation {
         self.oo_activation[set.index()]
     }
 
-    /// Sets a jaw muscle pair's activation (ignored when the scene has no jaw).
+    /// Sets a jaw muscle pair's activation (no effect when the scene has no jaw).
     pub fn set_jaw_activation(&mut self, m: JawMuscle, a: f64) {
         self.jaw_activation[m.index()] = a;
     }
@@ -194,29 +402,76 @@ impl Simulation {
         self.jaw_activation[m.index()]
     }
 
+    fn push_inputs(&mut self) -> Result<(), String> {
+        let model = &mut self.built.model;
+        for (i, &a) in self.oo_activation.iter().enumerate() {
+            model.set_activation(i, a).map_err(|e| e.to_string())?;
+        }
+        if let Some(body) = model.bodies_mut().first_mut() {
+            body.set_inputs(&self.jaw_activation);
+        }
+        Ok(())
+    }
+
     /// Advances by `dt` seconds with activations held constant, in internal steps no larger than
     /// the solver step, halving rejected steps. On failure the state is rolled back to the call's
     /// start and the reason returned.
     pub fn advance(&mut self, dt: f64) -> Result<StepStats, StepFailure> {
+        let start_time = self.time();
         if dt.is_nan() || dt <= 0.0 || !dt.is_finite() {
             return Err(StepFailure {
                 reason: format!("step size {dt} is not positive"),
-                last_good_time: self.time,
+                last_good_time: start_time,
             });
         }
-        // Stub until the engine lands: time only.
-        let n = (dt / self.config.solver.step_size).ceil().max(1.0) as usize;
-        self.time += dt;
+        let saved = self.built.model.save_state();
+        let fail = |sim: &mut Self, reason: String| {
+            let last_good_time = sim.time();
+            let _ = sim.built.model.restore_state(&saved);
+            StepFailure {
+                reason,
+                last_good_time,
+            }
+        };
+        if let Err(e) = self.push_inputs() {
+            return Err(fail(self, e));
+        }
+        let report = match self.built.model.advance(dt) {
+            Ok(r) => r,
+            Err(e) => return Err(fail(self, e.to_string())),
+        };
+        let x = self.built.model.positions();
+        if x.iter().any(|p| !p.iter().all(|v| v.is_finite())) {
+            return Err(fail(self, "non-finite node position".into()));
+        }
+        let pen = self
+            .built
+            .model
+            .contributors()
+            .iter()
+            .map(|c| c.max_penetration(x))
+            .fold(0.0, f64::max);
         self.last_stats = StepStats {
-            internal_steps: n,
-            ..Default::default()
+            internal_steps: report.steps,
+            substeps: report.rejected,
+            newton_iterations: report.newton_iterations,
+            max_volume_change: report.max_volume_change,
+            max_penetration_mm: pen * 1e3,
         };
         Ok(self.last_stats)
     }
 
     /// Lip metrics of the current posture.
     pub fn metrics(&self) -> LipMetrics {
-        LipMetrics::default()
+        let t0 = std::time::Instant::now();
+        let b = &self.built;
+        let mut m = b.metrics.compute(b.model.positions());
+        if let (Some(probe), Some(body)) = (&b.jaw, b.model.bodies().first()) {
+            m.jaw_opening_mm = probe.opening_mm(body.as_ref(), b.model.body_coordinates(0));
+        }
+        self.metrics_s
+            .set(self.metrics_s.get() + t0.elapsed().as_secs_f64());
+        m
     }
 
     /// Statistics of the last `advance`.
@@ -226,24 +481,83 @@ impl Simulation {
 
     /// Cumulative stage counters.
     pub fn counters(&self) -> StageCounters {
-        self.counters
+        let mut c = self.built.model.counters();
+        c.metrics_s = self.metrics_s.get();
+        c
     }
 
     /// A restorable copy of the state.
     pub fn save_state(&self) -> SimState {
+        let s = self.built.model.save_state();
+        let mut values = Vec::new();
+        values.push(s.time);
+        for v in s.positions.iter().chain(&s.velocities).chain(&s.prescribed) {
+            values.extend_from_slice(v.as_slice());
+        }
+        values.extend_from_slice(&s.body_q);
+        values.extend_from_slice(&s.body_qdot);
+        values.extend_from_slice(&s.activations);
+        for c in &s.contributors {
+            values.push(c.len() as f64);
+            values.extend_from_slice(c);
+        }
         SimState {
-            time: self.time,
-            values: vec![],
+            time: s.time,
+            values,
             oo_activation: self.oo_activation,
             jaw_activation: self.jaw_activation,
         }
     }
 
     /// Restores a state saved from a simulation with the same configuration.
-    pub fn restore_state(&mut self, s: &SimState) -> Result<(), String> {
-        self.time = s.time;
-        self.oo_activation = s.oo_activation;
-        self.jaw_activation = s.jaw_activation;
+    pub fn restore_state(&mut self, st: &SimState) -> Result<(), String> {
+        let template = self.built.model.save_state();
+        let mut it = st.values.iter().copied();
+        let mut take = |n: usize| -> Result<Vec<f64>, String> {
+            let v: Vec<f64> = it.by_ref().take(n).collect();
+            if v.len() == n {
+                Ok(v)
+            } else {
+                Err("state is shorter than this model's".into())
+            }
+        };
+        let vecs = |flat: Vec<f64>| {
+            flat.chunks_exact(3)
+                .map(|c| Vec3::new(c[0], c[1], c[2]))
+                .collect::<Vec<_>>()
+        };
+        let time = take(1)?[0];
+        let nn = template.positions.len();
+        let positions = vecs(take(3 * nn)?);
+        let velocities = vecs(take(3 * nn)?);
+        let prescribed = vecs(take(3 * template.prescribed.len())?);
+        let body_q = take(template.body_q.len())?;
+        let body_qdot = take(template.body_qdot.len())?;
+        let activations = take(template.activations.len())?;
+        let mut contributors = Vec::new();
+        for c in &template.contributors {
+            let n = take(1)?[0] as usize;
+            if n != c.len() {
+                return Err("contact state does not match this model".into());
+            }
+            contributors.push(take(n)?);
+        }
+        if it.next().is_some() {
+            return Err("state is longer than this model's".into());
+        }
+        let s = ModelState {
+            time,
+            positions,
+            velocities,
+            body_q,
+            body_qdot,
+            prescribed,
+            activations,
+            contributors,
+        };
+        self.built.model.restore_state(&s)?;
+        self.oo_activation = st.oo_activation;
+        self.jaw_activation = st.jaw_activation;
         Ok(())
     }
 }
