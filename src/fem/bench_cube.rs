@@ -89,6 +89,11 @@ pub const LOAD_STEPS: usize = 10;
 
 /// Builds the benchmark model (exposed for tests).
 pub fn build(case: CubeCase, n: usize) -> Result<Model, String> {
+    build_with_bulk(case, n, 1e5)
+}
+
+/// The benchmark model with another bulk modulus κ (Pa), for incompressibility studies.
+pub fn build_with_bulk(case: CubeCase, n: usize, bulk_modulus: f64) -> Result<Model, String> {
     if n == 0 {
         return Err("n must be >= 1".into());
     }
@@ -100,7 +105,7 @@ pub fn build(case: CubeCase, n: usize) -> Result<Model, String> {
         c11: 0.0,
         c20: 1175.0,
         c02: 0.0,
-        bulk_modulus: 1e5,
+        bulk_modulus,
         volumetric: VolumetricLaw::Quadratic,
     };
     let muscle = match case {
@@ -140,13 +145,18 @@ fn find_node(m: &Model, p: Vec3) -> Option<usize> {
         .position(|x| (x - p).norm() < 1e-9)
 }
 
-/// Runs one case at resolution n.
+/// Runs one case at resolution n (the benchmark's κ = 1e5 Pa).
 pub fn run(case: CubeCase, n: usize) -> Result<CubeResult, String> {
+    run_with_bulk(case, n, 1e5)
+}
+
+/// Runs one case with bulk modulus κ (Pa).
+pub fn run_with_bulk(case: CubeCase, n: usize, bulk_modulus: f64) -> Result<CubeResult, String> {
     if n % 2 != 0 {
         return Err("n must be even so that a node sits at (10, 5, 5) mm".into());
     }
     let t0 = Instant::now();
-    let mut model = build(case, n)?;
+    let mut model = build_with_bulk(case, n, bulk_modulus)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let l = 0.01;
     let moved: Vec<usize> = model
