@@ -1,6 +1,8 @@
 //! The hex8 Q1/P0 element: shape functions, patch test, and force/tangent against finite
 //! differences of energy/force on a distorted element.
 
+#![allow(clippy::needless_range_loop)]
+
 use lipjaw::fem::hex8::{
     ElementError, ElementGeometry, ElementOutput, evaluate, gauss_points, shape_functions,
     shape_gradients,

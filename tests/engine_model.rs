@@ -411,3 +411,27 @@ fn undamped_energy_bound_shrinks_with_the_step() {
         "{losses:?}"
     );
 }
+
+#[test]
+fn singular_system_gives_a_clear_error() {
+    // A free node that belongs to no element and feels nothing: static stiffness is zero there.
+    let mut spec = block_spec([1, 1, 1]);
+    spec.mesh.nodes.push(Vec3::new(0.05, 0.0, 0.0));
+    spec.constraints.push(NodeConstraint::Free);
+    for (i, x) in spec.mesh.nodes.iter().enumerate() {
+        if x.x < 1e-12 {
+            spec.constraints[i] = NodeConstraint::Fixed;
+        }
+    }
+    let mut m = Model::new(spec).unwrap();
+    m.set_nodal_force(4 + 1, Vec3::new(1e-4, 0.0, 0.0)).unwrap();
+    let err = m.solve_static(1, &mut |_, _| Ok(())).unwrap_err();
+    assert!(
+        matches!(
+            err,
+            StepError::Linear(lipjaw::fem::linsolve::LinearSolveError::Singular { .. })
+        ),
+        "{err}"
+    );
+    assert!(err.to_string().contains("singular"));
+}

@@ -54,6 +54,8 @@ pub struct CubeResult {
     pub solve_s: f64,
     /// Mean time of one Newton iteration (assemble + factorise + solve), s.
     pub newton_iteration_s: f64,
+    /// System evaluations (including line-search trials).
+    pub assemblies: usize,
     /// Cumulative stage times: assemble, factorise, solve (s).
     pub stages_s: [f64; 3],
 }
@@ -71,6 +73,7 @@ impl CubeResult {
             "reaction_force_x0_N": v(&self.reaction_n),
             "volume_ratio": self.volume_ratio,
             "newton_iterations": self.newton_iterations,
+            "assemblies": self.assemblies,
             "load_steps": self.load_steps,
             "rejected_load_steps": self.rejected,
             "setup_s": self.setup_s,
@@ -210,6 +213,7 @@ pub fn run_with_bulk(case: CubeCase, n: usize, bulk_modulus: f64) -> Result<Cube
         newton_iteration_s: (c.assemble_s + c.factorize_s + c.solve_s)
             / report.newton_iterations.max(1) as f64,
         stages_s: [c.assemble_s, c.factorize_s, c.solve_s],
+        assemblies: model.assemblies(),
     })
 }
 

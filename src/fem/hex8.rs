@@ -11,6 +11,10 @@
 //!   K = Σ_g w det J0 (Bᵀ ℂ B + G S Gᵀ ⊗ I) + U''(Θ)/V ∂v/∂x ⊗ ∂v/∂x + p ∂²v/∂x²,
 //! where ∂(det F)/∂x_a = J g_a and ∂²(det F)/∂x_ai∂x_bj = J (g_ai g_bj − g_aj g_bi), g_a = F⁻ᵀ ∇_X N_a.
 
+// Index loops over nodes, Gauss points and components read like the formulas they implement;
+// `!(d > 0.0)` deliberately treats NaN as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 use crate::material::{FibreState, TissueMaterial};
 use crate::mesh::HEX_NODE_COORDS;
 use crate::{Mat3, Vec3};

@@ -15,6 +15,10 @@
 //! coordinates and contributor states are restored from copies) and replaced by two half steps,
 //! down to `SolverSettings::max_substep_depth`. Prescribed positions move linearly over the step.
 
+// Index loops over nodes, Gauss points and components read like the formulas they implement;
+// `!(d > 0.0)` deliberately treats NaN as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 use super::error::StepError;
 use super::model::{Model, Regime, StepReport};
 use crate::config::IntegrationMode;
@@ -246,6 +250,8 @@ impl Model {
         let base = 1.0 / n as f64;
         let mut dl = base;
         let mut lam = 0.0;
+        let mut dl_prev = 0.0;
+        self.x_prev.clone_from(&self.x_n);
         self.v_n.iter_mut().for_each(|v| *v = nalgebra::zero());
         self.qd_n.iter_mut().for_each(|v| *v = 0.0);
         while lam < 1.0 - 1e-12 {
@@ -254,14 +260,32 @@ impl Model {
             let result = ramp(self, target).and_then(|_| {
                 self.x.copy_from_slice(&self.x_n);
                 self.q.copy_from_slice(&self.q_n);
+                // Secant predictor on the free components from the previous load increment.
+                if dl_prev > 0.0 {
+                    let ratio = (target - lam) / dl_prev;
+                    for i in 0..self.x.len() {
+                        for c in 0..3 {
+                            if self.node_dof(i, c).is_some() {
+                                self.x[i][c] += ratio * (self.x_n[i][c] - self.x_prev[i][c]);
+                            }
+                        }
+                    }
+                }
                 self.apply_prescribed(1.0, None);
                 self.update_attached();
+                if self.check_inversion().is_err() {
+                    self.x.copy_from_slice(&self.x_n);
+                    self.apply_prescribed(1.0, None);
+                    self.update_attached();
+                }
                 self.newton(Regime::Static, &mut report)
             });
             match result {
                 Ok(rel) => {
                     report.steps += 1;
                     report.relative_residual = rel;
+                    self.x_prev.copy_from_slice(&self.x_n);
+                    dl_prev = target - lam;
                     self.x_n.copy_from_slice(&self.x);
                     self.q_n.copy_from_slice(&self.q);
                     for c in self.contributors.iter_mut() {
@@ -280,6 +304,7 @@ impl Model {
                     self.update_attached();
                     report.rejected += 1;
                     dl *= 0.5;
+                    dl_prev = 0.0;
                     if matches!(e, StepError::Input { .. })
                         || dl < base / (1u64 << self.settings.max_substep_depth.min(60)) as f64
                     {

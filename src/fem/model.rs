@@ -12,6 +12,10 @@
 //! its derivative. Only the lower triangle of A is stored (CSC); its pattern is built once, with an
 //! element-entry → value-slot table, and each assembly only refills values.
 
+// Index loops over nodes, Gauss points and components read like the formulas they implement;
+// `!(d > 0.0)` deliberately treats NaN as a failure.
+#![allow(clippy::needless_range_loop, clippy::neg_cmp_op_on_partial_ord)]
+
 use super::error::{ModelError, StepError};
 use super::hex8::{self, ElementError, ElementGeometry, ElementOutput};
 use super::linsolve::SymmetricSolver;
@@ -318,6 +322,9 @@ pub struct Model {
     pub(crate) qd_start: Vec<f64>,
     /// Force scale μ_max · V^(2/3) (N) for the absolute residual floor.
     pub(crate) force_scale: f64,
+    pub(crate) assemblies: usize,
+    /// Positions at the previous accepted static load level (secant predictor).
+    pub(crate) x_prev: Vec<Vec3>,
 }
 
 fn finite3(v: &Vec3) -> bool {
@@ -707,6 +714,8 @@ impl Model {
             q_start: Vec::new(),
             qd_start: Vec::new(),
             force_scale: 0.0,
+            assemblies: 0,
+            x_prev: Vec::new(),
         };
         let vol: f64 = model.geometry.iter().map(|g| g.volume).sum();
         let mu = model
@@ -807,6 +816,10 @@ impl Model {
     /// Cumulative stage counters (assemble, factorise, solve, contact; factorisations; DOFs).
     pub fn counters(&self) -> StageCounters {
         self.counters
+    }
+    /// Number of system evaluations (assemblies) so far, line-search trials included.
+    pub fn assemblies(&self) -> usize {
+        self.assemblies
     }
     /// Resets the counters (keeps the DOF count).
     pub fn reset_counters(&mut self) {
@@ -1168,6 +1181,7 @@ impl Model {
         capture: bool,
     ) -> Result<(), StepError> {
         let t0 = Instant::now();
+        self.assemblies += 1;
         if want_matrix {
             self.values.iter_mut().for_each(|v| *v = 0.0);
         }
@@ -1194,8 +1208,8 @@ impl Model {
             min_det = min_det.min(out.min_det_f);
             let el = self.elements[e];
             let mut fe = out.force;
-            if dynamic {
-                if self.settings.mass == MassKind::Consistent {
+            if dynamic && self.settings.mass == MassKind::Consistent {
+                {
                     let m = &self.consistent_mass[e];
                     let h = 1.0 / inv_h;
                     for a in 0..8 {
