@@ -54,6 +54,8 @@ pub struct CubeResult {
     pub solve_s: f64,
     /// Mean time of one Newton iteration (assemble + factorise + solve), s.
     pub newton_iteration_s: f64,
+    /// System evaluations (including line-search trials).
+    pub assemblies: usize,
     /// Cumulative stage times: assemble, factorise, solve (s).
     pub stages_s: [f64; 3],
 }
@@ -71,6 +73,7 @@ impl CubeResult {
             "reaction_force_x0_N": v(&self.reaction_n),
             "volume_ratio": self.volume_ratio,
             "newton_iterations": self.newton_iterations,
+            "assemblies": self.assemblies,
             "load_steps": self.load_steps,
             "rejected_load_steps": self.rejected,
             "setup_s": self.setup_s,
@@ -89,6 +92,11 @@ pub const LOAD_STEPS: usize = 10;
 
 /// Builds the benchmark model (exposed for tests).
 pub fn build(case: CubeCase, n: usize) -> Result<Model, String> {
+    build_with_bulk(case, n, 1e5)
+}
+
+/// The benchmark model with another bulk modulus κ (Pa), for incompressibility studies.
+pub fn build_with_bulk(case: CubeCase, n: usize, bulk_modulus: f64) -> Result<Model, String> {
     if n == 0 {
         return Err("n must be >= 1".into());
     }
@@ -100,7 +108,7 @@ pub fn build(case: CubeCase, n: usize) -> Result<Model, String> {
         c11: 0.0,
         c20: 1175.0,
         c02: 0.0,
-        bulk_modulus: 1e5,
+        bulk_modulus,
         volumetric: VolumetricLaw::Quadratic,
     };
     let muscle = match case {
@@ -140,13 +148,18 @@ fn find_node(m: &Model, p: Vec3) -> Option<usize> {
         .position(|x| (x - p).norm() < 1e-9)
 }
 
-/// Runs one case at resolution n.
+/// Runs one case at resolution n (the benchmark's κ = 1e5 Pa).
 pub fn run(case: CubeCase, n: usize) -> Result<CubeResult, String> {
+    run_with_bulk(case, n, 1e5)
+}
+
+/// Runs one case with bulk modulus κ (Pa).
+pub fn run_with_bulk(case: CubeCase, n: usize, bulk_modulus: f64) -> Result<CubeResult, String> {
     if n % 2 != 0 {
         return Err("n must be even so that a node sits at (10, 5, 5) mm".into());
     }
     let t0 = Instant::now();
-    let mut model = build(case, n)?;
+    let mut model = build_with_bulk(case, n, bulk_modulus)?;
     let setup_s = t0.elapsed().as_secs_f64();
     let l = 0.01;
     let moved: Vec<usize> = model
@@ -200,6 +213,7 @@ pub fn run(case: CubeCase, n: usize) -> Result<CubeResult, String> {
         newton_iteration_s: (c.assemble_s + c.factorize_s + c.solve_s)
             / report.newton_iterations.max(1) as f64,
         stages_s: [c.assemble_s, c.factorize_s, c.solve_s],
+        assemblies: model.assemblies(),
     })
 }
 
