@@ -57,7 +57,7 @@ impl Default for AnatomyParams {
             overbite_mm: 3.4,
             overjet_mm: 5.0,
             oo_ring_width_mm: 4.0,
-            face_half_width_mm: 50.0,
+            face_half_width_mm: 65.0,
             face_top_mm: 25.0,
             face_bottom_mm: 30.0,
         }

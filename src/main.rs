@@ -8,7 +8,8 @@ use lipjaw::scene::experiment;
 use std::process::ExitCode;
 
 const USAGE: &str = "usage:
-  lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--json]
+  lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--case NAME] [--json]
+                   [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR] [--json]
   lipjaw mesh [--level L]
   lipjaw bench-cube --case P|M --n 4|8 [--json]";
@@ -72,6 +73,29 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
     o
 }
 
+/// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--bulk-modulus X`.
+fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), String> {
+    use lipjaw::config::IntegrationMode;
+    if args.iter().any(|a| a == "--full-newton") {
+        cfg.solver.mode = IntegrationMode::FullNewton;
+    }
+    if args.iter().any(|a| a == "--linearly-implicit") {
+        cfg.solver.mode = IntegrationMode::LinearlyImplicit;
+    }
+    if let Some(s) = flag(args, "--step-ms") {
+        cfg.solver.step_size = s.parse::<f64>().map_err(|e| format!("--step-ms: {e}"))? * 1e-3;
+    }
+    if let Some(s) = flag(args, "--tolerance") {
+        cfg.solver.tolerance = s.parse::<f64>().map_err(|e| format!("--tolerance: {e}"))?;
+    }
+    if let Some(s) = flag(args, "--bulk-modulus") {
+        cfg.materials.tissue.bulk_modulus = s
+            .parse::<f64>()
+            .map_err(|e| format!("--bulk-modulus: {e}"))?;
+    }
+    Ok(())
+}
+
 fn reproduce(args: &[String]) -> Result<(), String> {
     let n: u32 = flag(args, "--experiment")
         .and_then(|s| s.parse().ok())
@@ -79,12 +103,14 @@ fn reproduce(args: &[String]) -> Result<(), String> {
     let cases = experiment(n).ok_or_else(|| format!("no experiment {n}"))?;
     let level = level_of(args)?;
     let json = args.iter().any(|a| a == "--json");
-    let base = SimulationConfig {
+    let mut base = SimulationConfig {
         level,
         ..Default::default()
     };
+    solver_flags(args, &mut base)?;
+    let only = flag(args, "--case");
     let mut results = Vec::new();
-    for c in &cases {
+    for c in cases.iter().filter(|c| only.is_none_or(|o| o == c.name)) {
         if !json {
             eprintln!("running {} …", c.name);
         }

@@ -40,9 +40,10 @@ impl Default for TissueMaterial {
             c11: 0.0,
             c20: 1175.0,
             c02: 0.0,
-            // 40·c10: volume change stays well under 1 % in the experiments without locking the
-            // Q1/P0 element (see the README's choice of κ).
-            bulk_modulus: 1.0e5,
+            // 400·c10. At 1e5 the benchmark cube loses 1.6 % of its volume; 1e6 brings it to
+            // 0.16 % and the Q1/P0 element does not lock (1e6 → 1e7 changes the cube's reaction by
+            // 0.4 %). The reference toolkit's 10·c10 relied on a hard volume constraint.
+            bulk_modulus: 1.0e6,
             volumetric: VolumetricLaw::Quadratic,
         }
     }

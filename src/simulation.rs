@@ -5,9 +5,7 @@
 
 use crate::Vec3;
 use crate::config::SimulationConfig;
-use crate::contact::{
-    ContactError, ContactParams, ContactSurface, NodeToSurfaceContact, TwoPassContact,
-};
+use crate::contact::{ContactParams, PairedNodeContact, TeethContact, TeethRange};
 use crate::face::{FaceModel, NodeRole, build_face};
 use crate::fem::{
     ElementMaterial, ElementMuscle, ForceContributor, Model, ModelSpec, ModelState, NodeConstraint,
@@ -281,29 +279,68 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
 
     let mut contributors: Vec<Box<dyn ForceContributor>> = Vec::new();
     let cp = ContactParams::default();
-    let contact_err =
-        |e: ContactError| config_error("scene", format!("contact set-up failed: {e}"));
     if scene.lip_teeth_contact {
         let slaves = face.deep_free_nodes.clone();
-        let areas: Vec<f64> = slaves
-            .iter()
-            .map(|&n| face.node_area[n].max(1e-8))
-            .collect();
-        for (name, teeth) in [
-            ("lips-upper-teeth", &face.upper_teeth),
-            ("lips-lower-teeth", &face.lower_teeth),
-        ] {
-            let master = ContactSurface::from_triangles(teeth.triangles.clone());
-            let c = NodeToSurfaceContact::new(name, slaves.clone(), &areas, &master, &rest, cp)
-                .map_err(contact_err)?;
-            contributors.push(Box::new(c));
+        let areas: Vec<f64> = slaves.iter().map(|&n| face.node_area[n]).collect();
+        // With the jaw at rest the upper and lower teeth are one skull-fixed surface; with a
+        // dynamic jaw the part below the upper incisor edge moves with the mandible.
+        let edge = face.teeth.edge;
+        let all = TeethRange {
+            y_min: f64::NEG_INFINITY,
+            y_max: f64::INFINITY,
+        };
+        if scene.dynamic_jaw {
+            let [a, b] = face.jaw_frame_nodes;
+            let frame = Some(([a, b], [rest[a], rest[b]]));
+            let upper = TeethRange {
+                y_min: edge,
+                y_max: f64::INFINITY,
+            };
+            let lower = TeethRange {
+                y_min: f64::NEG_INFINITY,
+                y_max: edge,
+            };
+            contributors.push(Box::new(TeethContact::new(
+                "lips-upper-teeth",
+                slaves.clone(),
+                &areas,
+                face.teeth,
+                upper,
+                None,
+                cp,
+            )));
+            contributors.push(Box::new(TeethContact::new(
+                "lips-lower-teeth",
+                slaves,
+                &areas,
+                face.teeth,
+                lower,
+                frame,
+                cp,
+            )));
+        } else {
+            contributors.push(Box::new(TeethContact::new(
+                "lips-teeth",
+                slaves,
+                &areas,
+                face.teeth,
+                all,
+                None,
+                cp,
+            )));
         }
     }
     if scene.lip_lip_contact {
-        let upper = ContactSurface::from_triangles(face.upper_margin.triangles.clone());
-        let lower = ContactSurface::from_triangles(face.lower_margin.triangles.clone());
-        let c = TwoPassContact::new("lip-lip", &upper, &lower, &rest, cp).map_err(contact_err)?;
-        contributors.push(Box::new(c));
+        let pairs: Vec<(usize, usize)> = face
+            .upper_margin_nodes
+            .iter()
+            .copied()
+            .zip(face.lower_margin_nodes.iter().copied())
+            .collect();
+        let areas: Vec<f64> = pairs.iter().map(|&(u, _)| face.node_area[u]).collect();
+        contributors.push(Box::new(PairedNodeContact::new(
+            "lip-lip", pairs, &areas, cp,
+        )));
     }
 
     let mut spec = ModelSpec::new(face.mesh.clone(), ElementMaterial::default());

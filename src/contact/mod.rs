@@ -12,11 +12,13 @@
 //! [`NodeToSurfaceContact`] for the formulas. nalgebra is used throughout; parry's glam vectors
 //! appear only inside [`node_to_surface`]'s tree refit.
 
+pub mod analytic;
 mod geometry;
 pub mod node_to_surface;
 pub mod surface;
 pub mod two_pass;
 
+pub use analytic::{PairedNodeContact, TeethContact, TeethProfile, TeethRange};
 pub use node_to_surface::NodeToSurfaceContact;
 pub use surface::ContactSurface;
 pub use two_pass::TwoPassContact;

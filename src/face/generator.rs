@@ -19,6 +19,7 @@ use super::quality::MeshReport;
 use crate::Vec3;
 use crate::anatomy::{AnatomyError, AnatomyParams};
 use crate::config::MeshLevel;
+use crate::contact::TeethProfile;
 use crate::mesh::HexMesh;
 use crate::scene::{Layer, LipHalf, OoSet};
 use std::collections::HashMap;
@@ -89,8 +90,8 @@ pub struct Surface {
 /// The face–lip model: mesh, sets, fibres, boundary conditions and teeth.
 #[derive(Debug, Clone)]
 pub struct FaceModel {
-    /// Mesh in metres. Nodes `0..face_nodes` belong to the face; the rest are the rigid teeth
-    /// surfaces' vertices (in no element).
+    /// Mesh in metres. Nodes `0..face_nodes` belong to the face; the rest are the jaw frame nodes
+    /// (in no element).
     pub mesh: HexMesh,
     /// Number of face (tissue) nodes.
     pub face_nodes: usize,
@@ -102,10 +103,10 @@ pub struct FaceModel {
     pub element_oo: Vec<Option<OoSet>>,
     /// Unit fibre direction (reference configuration) of each OO element; zero elsewhere.
     pub fibre: Vec<Vec3>,
-    /// Upper teeth and gums (skull-fixed), facing forward.
-    pub upper_teeth: Surface,
-    /// Lower teeth and gums (on the mandible), facing forward.
-    pub lower_teeth: Surface,
+    /// The incisor and gum surface (upper part skull-fixed, lower part on the mandible).
+    pub teeth: TeethProfile,
+    /// Two mandible-attached nodes in no element: the lower teeth's frame.
+    pub jaw_frame_nodes: [usize; 2],
     /// Deep face nodes that are free and slide on the teeth.
     pub deep_free_nodes: Vec<usize>,
     /// Upper-lip margin nodes (the upper side of the opening, all depths).
@@ -131,6 +132,9 @@ pub struct FaceModel {
     /// Anatomy the model was built from.
     pub anatomy: AnatomyParams,
 }
+
+/// Height over which the deep surface steps back from the upper to the lower incisors (mm).
+const TEETH_TRANSITION_MM: f64 = 3.0;
 
 fn smoothstep(x: f64, a: f64, b: f64) -> f64 {
     let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
@@ -183,7 +187,7 @@ impl Geometry {
     /// Setback of the deep surface (the lower incisors behind the upper ones).
     fn deep_offset(&self, v: f64) -> f64 {
         let e = self.a.upper_incisor_edge_mm;
-        -self.a.overjet_mm * (1.0 - smoothstep(v, e - 3.0, e))
+        -self.a.overjet_mm * (1.0 - smoothstep(v, e - TEETH_TRANSITION_MM, e))
     }
     /// Distance from the arch to the skin along the normal.
     fn skin_offset(&self, u: f64, v: f64) -> f64 {
@@ -463,42 +467,24 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
         }
     }
 
-    // Teeth: rigid sheets on the deep surface, finer than the face mesh, split at the upper
-    // incisor edge with 1 mm of overlap.
+    // Teeth: the analytic incisor/gum surface the deep surface was built on, and two frame nodes
+    // on the mandible (in no element) that carry the lower teeth's pose when the jaw moves.
     let e = a.upper_incisor_edge_mm;
-    let teeth_sheet =
-        |v_lo: f64, v_hi: f64, nodes: &mut Vec<Vec3>| -> (Surface, std::ops::Range<usize>) {
-            let nu = (2.0 * umax / 2.0).ceil() as usize;
-            let nv = ((v_hi - v_lo) / 1.0).ceil() as usize;
-            let start = nodes.len();
-            for jv in 0..=nv {
-                for iu in 0..=nu {
-                    let u = -umax + 2.0 * umax * iu as f64 / nu as f64;
-                    let v = v_lo + (v_hi - v_lo) * jv as f64 / nv as f64;
-                    nodes.push(geo.position(u, v, 0.0) * 1e-3);
-                }
-            }
-            let at = |iu: usize, jv: usize| start + jv * (nu + 1) + iu;
-            let mut s = Surface::default();
-            for jv in 0..nv {
-                for iu in 0..nu {
-                    // Outward normal ξ × η = +z (forward), towards the lips.
-                    s.triangles
-                        .push([at(iu, jv), at(iu + 1, jv), at(iu + 1, jv + 1)]);
-                    s.triangles
-                        .push([at(iu, jv), at(iu + 1, jv + 1), at(iu, jv + 1)]);
-                }
-            }
-            (s, start..nodes.len())
-        };
-    let (upper_teeth, up_range) = teeth_sheet(e - 1.0, a.face_top_mm, &mut nodes);
-    let (lower_teeth, lo_range) = teeth_sheet(-a.face_bottom_mm, e + 1.0, &mut nodes);
-    node_role.extend(up_range.map(|_| NodeRole::Skull));
-    node_role.extend(lo_range.map(|_| NodeRole::Mandible));
+    let teeth = TeethProfile {
+        arch_radius: a.arch_radius_mm * 1e-3,
+        overjet: a.overjet_mm * 1e-3,
+        edge: e * 1e-3,
+        transition: TEETH_TRANSITION_MM * 1e-3,
+    };
+    let lower_incisor = Vec3::new(0.0, e + a.overbite_mm, -a.overjet_mm) * 1e-3;
+    let jaw_frame_nodes = [nodes.len(), nodes.len() + 1];
+    nodes.push(lower_incisor);
+    nodes.push(lower_incisor + Vec3::new(0.0, 0.0, -0.04));
+    node_role.extend([NodeRole::Mandible, NodeRole::Mandible]);
 
     // Tributary areas on contact surfaces.
     let mut node_area = vec![0.0; nodes.len()];
-    for s in [&upper_margin, &lower_margin, &upper_teeth, &lower_teeth] {
+    for s in [&upper_margin, &lower_margin] {
         for t in &s.triangles {
             let ar = 0.5
                 * (nodes[t[1]] - nodes[t[0]])
@@ -531,7 +517,6 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
         geo.position(u, v, w)
     });
     let upper_incisor = Vec3::new(0.0, e, 0.0) * 1e-3;
-    let lower_incisor = Vec3::new(0.0, e + a.overbite_mm, -a.overjet_mm) * 1e-3;
     let mut model = FaceModel {
         mesh,
         face_nodes,
@@ -539,8 +524,8 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
         element_layer,
         element_oo,
         fibre,
-        upper_teeth,
-        lower_teeth,
+        teeth,
+        jaw_frame_nodes,
         deep_free_nodes,
         upper_margin_nodes,
         lower_margin_nodes,

@@ -23,6 +23,9 @@ use super::error::StepError;
 use super::model::{Model, Regime, StepReport};
 use crate::config::IntegrationMode;
 
+/// Largest position correction (m) of a converged Newton iteration (see [`Model::newton`]).
+const INCREMENT_TOLERANCE: f64 = 1e-9;
+
 /// Smallest line-search fraction before the step is taken anyway.
 const MIN_LINE_SEARCH: f64 = 1.0 / 64.0;
 
@@ -183,6 +186,24 @@ impl Model {
         Ok(())
     }
 
+    /// Largest |x − x_iter| over the nodes (m) and |q − q_iter| over the rigid coordinates: the
+    /// size of the last accepted Newton correction.
+    fn last_increment(&self) -> f64 {
+        let dx = self
+            .x
+            .iter()
+            .zip(&self.x_iter)
+            .map(|(a, b)| (a - b).amax())
+            .fold(0.0, f64::max);
+        let dq = self
+            .q
+            .iter()
+            .zip(&self.q_iter)
+            .map(|(a, b)| (a - b).abs())
+            .fold(0.0, f64::max);
+        dx.max(dq)
+    }
+
     /// Newton with backtracking line search from the current x, q. Returns ‖R‖/‖R₀‖.
     pub(crate) fn newton(
         &mut self,
@@ -223,6 +244,12 @@ impl Model {
                 s *= 0.5;
             }
             if rn <= tol * r0 || rn <= floor {
+                return Ok(rn / r0);
+            }
+            // Increment criterion: once the residual has dropped by three orders, a correction
+            // below a nanometre is converged; the residual is then limited by round-off in the
+            // penalty and volumetric terms, and insisting on `tol` only stalls.
+            if rn <= 1e-3 * r0 && self.last_increment() <= INCREMENT_TOLERANCE {
                 return Ok(rn / r0);
             }
             let _ = it;

@@ -1,0 +1,442 @@
+//! Contacts whose geometry is known in closed form, for the face scene:
+//!
+//! - [`TeethContact`]: deep lip and cheek nodes against the incisors and gums, a smooth surface
+//!   of revolution about a vertical axis (the dental arch, set back by the overjet below the upper
+//!   incisor edge). The gap is g(p) = ρ(p) − r(y), ρ the distance to the arch axis, r(y) the arch
+//!   radius at height y. It is C¹ with a continuous, analytic Hessian almost everywhere, which
+//!   keeps Newton quadratic where a triangulated sheet makes the closest feature jump between
+//!   faces and edges at every iterate. The lower teeth may move with the mandible: their frame is
+//!   read from two mandible-attached frame nodes, so the contact couples to the jaw through the
+//!   engine's slave-node elimination.
+//! - [`PairedNodeContact`]: the upper and lower lip margins, node against node. The mesh opens the
+//!   lips from one slit, so every upper margin node has a lower partner at the same (u, depth);
+//!   the gap is their vertical distance. Lateral sliding of the lips against each other is small
+//!   in the symmetric scenes of the study; the triangulated [`super::TwoPassContact`] remains for
+//!   general use.
+//!
+//! Both use the same law as [`super::NodeToSurfaceContact`]: stiffness k = ε·A per node, a
+//! quadratic onset of width δ, and an augmented-Lagrangian multiplier updated when a step is
+//! accepted, so a resting contact's penetration goes to zero.
+
+use super::ContactParams;
+use crate::fem::{ForceContributor, GradientSink};
+use crate::{Mat3, Vec3};
+
+/// Force magnitude f(s) and df/ds of the smoothed penalty law, s = λ/k − g.
+fn law(k: f64, delta: f64, s: f64) -> (f64, f64) {
+    let h = 0.5 * delta;
+    if s <= -h {
+        (0.0, 0.0)
+    } else if s < h && delta > 0.0 {
+        (k * (s + h) * (s + h) / (2.0 * delta), k * (s + h) / delta)
+    } else {
+        (k * s, k)
+    }
+}
+
+/// Energy of the law: ∫ f ds from −δ/2.
+fn law_energy(k: f64, delta: f64, s: f64) -> f64 {
+    let h = 0.5 * delta;
+    if s <= -h {
+        0.0
+    } else if s < h && delta > 0.0 {
+        k * (s + h).powi(3) / (6.0 * delta)
+    } else {
+        k * delta * delta / 6.0 + 0.5 * k * (s * s - h * h)
+    }
+}
+
+/// The incisor and gum surface: radius r(y) = R + d(y) about the vertical axis through
+/// (0, ·, −R), with d(y) = −overjet·(1 − smoothstep(y; e − 3 mm, e)). Lengths in m.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeethProfile {
+    /// Arch radius R (m).
+    pub arch_radius: f64,
+    /// Overjet (m).
+    pub overjet: f64,
+    /// Height of the upper incisor edge e (m).
+    pub edge: f64,
+    /// Height of the transition below the edge (m).
+    pub transition: f64,
+}
+
+impl TeethProfile {
+    /// Setback d(y) and its first two derivatives.
+    pub fn setback(&self, y: f64) -> (f64, f64, f64) {
+        let a = self.edge - self.transition;
+        let t = ((y - a) / self.transition).clamp(0.0, 1.0);
+        if t <= 0.0 {
+            return (-self.overjet, 0.0, 0.0);
+        }
+        if t >= 1.0 {
+            return (0.0, 0.0, 0.0);
+        }
+        let s = t * t * (3.0 - 2.0 * t);
+        let ds = 6.0 * t * (1.0 - t) / self.transition;
+        let dds = (6.0 - 12.0 * t) / (self.transition * self.transition);
+        (
+            -self.overjet * (1.0 - s),
+            self.overjet * ds,
+            self.overjet * dds,
+        )
+    }
+
+    /// Gap g, gradient and Hessian at a point given in the teeth's own (rest) frame.
+    pub fn gap(&self, p: &Vec3) -> (f64, Vec3, Mat3) {
+        let (x, zc) = (p.x, p.z + self.arch_radius);
+        let rho = (x * x + zc * zc).sqrt().max(1e-12);
+        let (d, dd, ddd) = self.setback(p.y);
+        let g = rho - self.arch_radius - d;
+        let n = Vec3::new(x / rho, -dd, zc / rho);
+        let mut h = Mat3::zeros();
+        h[(0, 0)] = (1.0 - x * x / (rho * rho)) / rho;
+        h[(2, 2)] = (1.0 - zc * zc / (rho * rho)) / rho;
+        h[(0, 2)] = -x * zc / (rho * rho * rho);
+        h[(2, 0)] = h[(0, 2)];
+        h[(1, 1)] = -ddd;
+        (g, n, h)
+    }
+}
+
+/// Which part of the teeth a node may touch: heights in m in the teeth's own frame.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct TeethRange {
+    /// Lowest height.
+    pub y_min: f64,
+    /// Highest height.
+    pub y_max: f64,
+}
+
+/// Deep face nodes against the upper or lower teeth (see the module docs).
+pub struct TeethContact {
+    name: String,
+    slaves: Vec<usize>,
+    k: Vec<f64>,
+    lambda: Vec<f64>,
+    profile: TeethProfile,
+    range: TeethRange,
+    /// Two mandible-attached nodes (a, b) and their rest positions, when the teeth move.
+    frame: Option<([usize; 2], [Vec3; 2])>,
+    delta: f64,
+    augmented: bool,
+}
+
+/// A point in the teeth frame with the derivatives of the map from world to frame.
+struct FramePoint {
+    local: Vec3,
+    /// ∂local/∂p (rotation transpose), and ∂local/∂a, ∂local/∂b (3×3 each).
+    dp: Mat3,
+    da: Mat3,
+    db: Mat3,
+}
+
+impl TeethContact {
+    /// Builds the contact. `areas[i]` is the tributary area (m²) of `slaves[i]`; `frame` the
+    /// two mandible-attached nodes and their rest positions when the teeth move with the jaw.
+    pub fn new(
+        name: impl Into<String>,
+        slaves: Vec<usize>,
+        areas: &[f64],
+        profile: TeethProfile,
+        range: TeethRange,
+        frame: Option<([usize; 2], [Vec3; 2])>,
+        params: ContactParams,
+    ) -> Self {
+        let k = areas.iter().map(|a| params.penalty * a.max(1e-8)).collect();
+        let n = slaves.len();
+        Self {
+            name: name.into(),
+            slaves,
+            k,
+            lambda: vec![0.0; n],
+            profile,
+            range,
+            frame,
+            delta: params.onset_width,
+            augmented: params.augmented_lagrangian,
+        }
+    }
+
+    /// Rotation about the lateral axis taking the rest frame direction to the current one.
+    fn to_frame(&self, p: &Vec3, a: Vec3, b: Vec3) -> FramePoint {
+        let Some((_, [a0, b0])) = self.frame else {
+            return FramePoint {
+                local: *p,
+                dp: Mat3::identity(),
+                da: Mat3::zeros(),
+                db: Mat3::zeros(),
+            };
+        };
+        let ang = |u: Vec3| u.y.atan2(u.z);
+        let d = a - b;
+        let theta = ang(d) - ang(a0 - b0);
+        let (c, s) = (theta.cos(), theta.sin());
+        // R(θ) rotates (y, z) by θ: y' = c y + s z, z' = −s y + c z (in the angle convention of
+        // `ang`, which measures from +z towards +y). local = a0 + Rᵀ (p − a).
+        let rt = Mat3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c);
+        let drt = Mat3::new(0.0, 0.0, 0.0, 0.0, -s, -c, 0.0, c, -s);
+        let r = p - a;
+        let local = a0 + rt * r;
+        // ∂θ/∂a = ∂ang(d)/∂d = (0, z, −y)/(y² + z²).
+        let q = d.y * d.y + d.z * d.z;
+        let dtheta = Vec3::new(0.0, d.z / q, -d.y / q);
+        let col = drt * r;
+        let da = -rt + col * dtheta.transpose();
+        let db = -(col * dtheta.transpose());
+        FramePoint {
+            local,
+            dp: rt,
+            da,
+            db,
+        }
+    }
+
+    /// s = λ/k − g and ∂g/∂(p, a, b) for slave i; `None` when out of range.
+    fn eval(&self, x: &[Vec3], i: usize) -> Option<(f64, [Vec3; 3], f64)> {
+        let [a, b] = self.frame_positions(x);
+        self.eval_at(&[x[self.slaves[i]], a, b], i)
+    }
+
+    fn frame_positions(&self, x: &[Vec3]) -> [Vec3; 2] {
+        match self.frame {
+            Some(([a, b], _)) => [x[a], x[b]],
+            None => [Vec3::zeros(); 2],
+        }
+    }
+
+    /// Like `eval` with the slave and frame positions given as `pab` = [p, a, b].
+    fn eval_at(&self, pab: &[Vec3; 3], i: usize) -> Option<(f64, [Vec3; 3], f64)> {
+        let fp = self.to_frame(&pab[0], pab[1], pab[2]);
+        if fp.local.y < self.range.y_min || fp.local.y > self.range.y_max {
+            return None;
+        }
+        let (g, n, _) = self.profile.gap(&fp.local);
+        let s = self.lambda[i] / self.k[i] - g;
+        Some((
+            s,
+            [
+                fp.dp.transpose() * n,
+                fp.da.transpose() * n,
+                fp.db.transpose() * n,
+            ],
+            g,
+        ))
+    }
+}
+
+impl ForceContributor for TeethContact {
+    fn coupling_pairs(&self, out: &mut Vec<(usize, usize)>) {
+        if let Some(([a, b], _)) = self.frame {
+            for &s in &self.slaves {
+                out.push((s, a));
+                out.push((s, b));
+            }
+            out.push((a, b));
+        }
+    }
+
+    fn add_contributions(&mut self, x: &[Vec3], sink: &mut dyn GradientSink) -> f64 {
+        let mut energy = 0.0;
+        for i in 0..self.slaves.len() {
+            let Some((s, grad, _)) = self.eval(x, i) else {
+                continue;
+            };
+            let (f, df) = law(self.k[i], self.delta, s);
+            if f == 0.0 && df == 0.0 {
+                continue;
+            }
+            energy += law_energy(self.k[i], self.delta, s);
+            let node = self.slaves[i];
+            let all;
+            let nodes: &[usize] = match self.frame {
+                Some(([a, b], _)) => {
+                    all = [node, a, b];
+                    &all
+                }
+                None => std::slice::from_ref(&self.slaves[i]),
+            };
+            for (k, &n) in nodes.iter().enumerate() {
+                sink.add_gradient(n, -f * grad[k]);
+            }
+            // Hessian: f' ∇g∇gᵀ − f ∇²g. The curvature part w.r.t. the slave is analytic; with a
+            // moving frame the cross terms come from central differences of the gradient.
+            if self.frame.is_none() {
+                let p = x[node];
+                let (_, _, hg) = self.profile.gap(&p);
+                let h = grad[0] * grad[0].transpose() * df - hg * f;
+                sink.add_hessian(node, node, &h);
+            } else {
+                // Central differences of the analytic gradient over (p, a, b).
+                let eps = 1e-7;
+                let [a, b] = self.frame_positions(x);
+                let base = [x[node], a, b];
+                let mut cols = [[Vec3::zeros(); 3]; 9];
+                for (m, col) in cols.iter_mut().enumerate() {
+                    let (which, c) = (m / 3, m % 3);
+                    let mut plus = base;
+                    let mut minus = base;
+                    plus[which][c] += eps;
+                    minus[which][c] -= eps;
+                    let (gp, gm) = (
+                        self.energy_gradient(&plus, i),
+                        self.energy_gradient(&minus, i),
+                    );
+                    *col = std::array::from_fn(|k| (gp[k] - gm[k]) / (2.0 * eps));
+                }
+                for (bi, &nb) in nodes.iter().enumerate() {
+                    for (aj, &na) in nodes.iter().enumerate() {
+                        let mut h = Mat3::zeros();
+                        for c in 0..3 {
+                            h.set_column(c, &cols[bi * 3 + c][aj]);
+                        }
+                        sink.add_hessian(na, nb, &h);
+                    }
+                }
+            }
+        }
+        energy
+    }
+
+    fn accept_step(&mut self, x: &[Vec3]) {
+        if !self.augmented {
+            return;
+        }
+        for i in 0..self.slaves.len() {
+            self.lambda[i] = match self.eval(x, i) {
+                Some((s, _, _)) => law(self.k[i], self.delta, s).0,
+                None => 0.0,
+            };
+        }
+    }
+
+    fn state(&self) -> Vec<f64> {
+        self.lambda.clone()
+    }
+
+    fn set_state(&mut self, state: &[f64]) {
+        if state.len() == self.lambda.len() {
+            self.lambda.copy_from_slice(state);
+        }
+    }
+
+    fn max_penetration(&self, x: &[Vec3]) -> f64 {
+        (0..self.slaves.len())
+            .filter_map(|i| self.eval(x, i))
+            .map(|(_, _, g)| (-g).max(0.0))
+            .fold(0.0, f64::max)
+    }
+
+    fn name(&self) -> &str {
+        &self.name
+    }
+}
+
+impl TeethContact {
+    /// The energy gradient of slave i w.r.t. (p, a, b) (for the moving frame's
+    /// finite-difference Hessian).
+    fn energy_gradient(&self, pab: &[Vec3; 3], i: usize) -> [Vec3; 3] {
+        match self.eval_at(pab, i) {
+            Some((s, grad, _)) => {
+                let f = law(self.k[i], self.delta, s).0;
+                [-f * grad[0], -f * grad[1], -f * grad[2]]
+            }
+            None => [Vec3::zeros(); 3],
+        }
+    }
+}
+
+/// Upper against lower lip margin, node against its partner node (see the module docs).
+pub struct PairedNodeContact {
+    name: String,
+    pairs: Vec<(usize, usize)>,
+    k: Vec<f64>,
+    lambda: Vec<f64>,
+    delta: f64,
+    augmented: bool,
+}
+
+impl PairedNodeContact {
+    /// `pairs[i]` = (upper node, lower node); `areas[i]` the pair's contact area (m²).
+    pub fn new(
+        name: impl Into<String>,
+        pairs: Vec<(usize, usize)>,
+        areas: &[f64],
+        params: ContactParams,
+    ) -> Self {
+        let k = areas.iter().map(|a| params.penalty * a.max(1e-8)).collect();
+        let n = pairs.len();
+        Self {
+            name: name.into(),
+            pairs,
+            k,
+            lambda: vec![0.0; n],
+            delta: params.onset_width,
+            augmented: params.augmented_lagrangian,
+        }
+    }
+
+    fn s(&self, x: &[Vec3], i: usize) -> f64 {
+        let (u, l) = self.pairs[i];
+        self.lambda[i] / self.k[i] - (x[u].y - x[l].y)
+    }
+}
+
+impl ForceContributor for PairedNodeContact {
+    fn coupling_pairs(&self, out: &mut Vec<(usize, usize)>) {
+        out.extend(self.pairs.iter().copied());
+    }
+
+    fn add_contributions(&mut self, x: &[Vec3], sink: &mut dyn GradientSink) -> f64 {
+        let mut e = 0.0;
+        let ey = Vec3::new(0.0, 1.0, 0.0);
+        let mut h = Mat3::zeros();
+        for i in 0..self.pairs.len() {
+            let s = self.s(x, i);
+            let (f, df) = law(self.k[i], self.delta, s);
+            if f == 0.0 && df == 0.0 {
+                continue;
+            }
+            e += law_energy(self.k[i], self.delta, s);
+            let (u, l) = self.pairs[i];
+            // g = y_u − y_l: ∂E/∂y_u = −f, ∂E/∂y_l = +f.
+            sink.add_gradient(u, -f * ey);
+            sink.add_gradient(l, f * ey);
+            h[(1, 1)] = df;
+            sink.add_hessian(u, u, &h);
+            sink.add_hessian(l, l, &h);
+            h[(1, 1)] = -df;
+            sink.add_hessian(u, l, &h);
+            sink.add_hessian(l, u, &h);
+        }
+        e
+    }
+
+    fn accept_step(&mut self, x: &[Vec3]) {
+        if self.augmented {
+            for i in 0..self.pairs.len() {
+                self.lambda[i] = law(self.k[i], self.delta, self.s(x, i)).0;
+            }
+        }
+    }
+
+    fn state(&self) -> Vec<f64> {
+        self.lambda.clone()
+    }
+
+    fn set_state(&mut self, state: &[f64]) {
+        if state.len() == self.lambda.len() {
+            self.lambda.copy_from_slice(state);
+        }
+    }
+
+    fn max_penetration(&self, x: &[Vec3]) -> f64 {
+        self.pairs
+            .iter()
+            .map(|&(u, l)| (x[l].y - x[u].y).max(0.0))
+            .fold(0.0, f64::max)
+    }
+
+    fn name(&self) -> &str {
+        &self.name
+    }
+}

@@ -1,0 +1,109 @@
+//! Experiments 1 and 2 at the default mesh level, through the same runner as the FMU: every
+//! finding of the reference study is checked, and the findings our model does not reproduce are
+//! listed (with the measured numbers in the README) so that this test fails both when a
+//! reproduced finding breaks and when a known disagreement disappears.
+//!
+//! Heavy: run in release mode (`scripts/test` does).
+
+use lipjaw::config::SimulationConfig;
+use lipjaw::findings::{self, Finding};
+use lipjaw::metrics::LipMetrics;
+use lipjaw::runner::{COMMUNICATION_STEP, CaseResult, run_case};
+use lipjaw::scene::{Case, experiment};
+
+/// Findings of experiments 1–2 that our procedural anatomy does not reproduce (see README,
+/// "Agreement with the paper"). Keep in sync with the measured tables.
+const KNOWN_DISAGREEMENTS: &[&str] = &[];
+
+fn run_all(cases: Vec<Case>) -> Vec<CaseResult> {
+    let base = SimulationConfig::default();
+    let chunks: Vec<Vec<Case>> = {
+        let mut a = Vec::new();
+        let mut b = Vec::new();
+        for (i, c) in cases.into_iter().enumerate() {
+            if i % 2 == 0 { a.push(c) } else { b.push(c) }
+        }
+        vec![a, b]
+    };
+    let mut out: Vec<CaseResult> = std::thread::scope(|s| {
+        let handles: Vec<_> = chunks
+            .iter()
+            .map(|chunk| {
+                let base = base.clone();
+                s.spawn(move || {
+                    chunk
+                        .iter()
+                        .map(|c| {
+                            run_case(&base, c, COMMUNICATION_STEP)
+                                .unwrap_or_else(|e| panic!("{}: {e}", c.name))
+                        })
+                        .collect::<Vec<_>>()
+                })
+            })
+            .collect();
+        handles
+            .into_iter()
+            .flat_map(|h| h.join().unwrap())
+            .collect()
+    });
+    out.sort_by(|a, b| a.name.cmp(&b.name));
+    out
+}
+
+fn named(r: &[CaseResult]) -> Vec<(String, LipMetrics)> {
+    r.iter().map(|r| (r.name.clone(), r.metrics)).collect()
+}
+
+#[test]
+fn experiments_1_and_2_reproduce_the_findings_or_report_the_disagreement() {
+    let r1 = run_all(experiment(1).unwrap());
+    let r2 = run_all(experiment(2).unwrap());
+    for r in r1.iter().chain(&r2) {
+        eprintln!(
+            "{:5} Pu {:6.2} Pl {:6.2} W {:6.2} H {:5.2} A {:6.1}  dV {:.4} pen {:.4} mm  {:.2} s",
+            r.name,
+            r.metrics.upper_protrusion_mm,
+            r.metrics.lower_protrusion_mm,
+            r.metrics.opening_width_mm,
+            r.metrics.opening_height_mm,
+            r.metrics.opening_area_mm2,
+            r.max_volume_change,
+            r.max_penetration_mm,
+            r.wall_s
+        );
+        // Contact is real: lips and teeth stay within 0.1 mm; volume is nearly preserved.
+        assert!(
+            r.max_penetration_mm <= 0.1,
+            "{}: penetration {} mm",
+            r.name,
+            r.max_penetration_mm
+        );
+        assert!(
+            r.max_volume_change < 0.05,
+            "{}: volume change {}",
+            r.name,
+            r.max_volume_change
+        );
+        let m = &r.metrics;
+        assert!(m.closed == (m.opening_area_mm2 == 0.0));
+    }
+    let mut all: Vec<Finding> = findings::experiment1(&named(&r1));
+    all.extend(findings::experiment2(&named(&r2), &named(&r1)));
+    let mut failing = Vec::new();
+    for f in &all {
+        eprintln!(
+            "[{}] {}: {} — {}",
+            if f.holds { "holds" } else { "FAILS" },
+            f.id,
+            f.statement,
+            f.detail
+        );
+        if !f.holds {
+            failing.push(f.id);
+        }
+    }
+    assert_eq!(
+        failing, KNOWN_DISAGREEMENTS,
+        "the set of findings we do not reproduce changed"
+    );
+}
