@@ -10,6 +10,7 @@ use std::process::ExitCode;
 const USAGE: &str = "usage:
   lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--case NAME] [--json]
                    [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
+                   [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR] [--json]
   lipjaw mesh [--level L]
   lipjaw bench-cube --case P|M --n 4|8 [--json]";
@@ -88,11 +89,44 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     if let Some(s) = flag(args, "--tolerance") {
         cfg.solver.tolerance = s.parse::<f64>().map_err(|e| format!("--tolerance: {e}"))?;
     }
+    // --anatomy name=value (names as in the FMU, e.g. restLipGap=3), repeatable.
+    for (i, a) in args.iter().enumerate() {
+        if a != "--anatomy" {
+            continue;
+        }
+        let kv = args.get(i + 1).ok_or("--anatomy needs name=value")?;
+        let (k, v) = kv.split_once('=').ok_or_else(|| format!("--anatomy {kv}: expected name=value"))?;
+        let v: f64 = v.parse().map_err(|e| format!("--anatomy {kv}: {e}"))?;
+        set_anatomy(&mut cfg.anatomy, k, v)?;
+    }
     if let Some(s) = flag(args, "--bulk-modulus") {
         cfg.materials.tissue.bulk_modulus = s
             .parse::<f64>()
             .map_err(|e| format!("--bulk-modulus: {e}"))?;
     }
+    Ok(())
+}
+
+fn set_anatomy(a: &mut lipjaw::anatomy::AnatomyParams, name: &str, v: f64) -> Result<(), String> {
+    let field = match name {
+        "mouthWidth" => &mut a.mouth_width_mm,
+        "restLipGap" => &mut a.rest_lip_gap_mm,
+        "upperLipHeight" => &mut a.upper_lip_height_mm,
+        "lowerLipHeight" => &mut a.lower_lip_height_mm,
+        "upperLipThickness" => &mut a.upper_lip_thickness_mm,
+        "lowerLipThickness" => &mut a.lower_lip_thickness_mm,
+        "tissueThickness" => &mut a.tissue_thickness_mm,
+        "archRadius" => &mut a.arch_radius_mm,
+        "upperIncisorEdge" => &mut a.upper_incisor_edge_mm,
+        "overbite" => &mut a.overbite_mm,
+        "overjet" => &mut a.overjet_mm,
+        "ooRingWidth" => &mut a.oo_ring_width_mm,
+        "faceHalfWidth" => &mut a.face_half_width_mm,
+        "faceTop" => &mut a.face_top_mm,
+        "faceBottom" => &mut a.face_bottom_mm,
+        _ => return Err(format!("unknown anatomy parameter {name:?}")),
+    };
+    *field = v;
     Ok(())
 }
 
