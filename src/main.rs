@@ -11,7 +11,8 @@ const USAGE: &str = "usage:
   lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--case NAME] [--json]
                    [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
                    [--anatomy name=value]...
-  lipjaw run --experiment N --case NAME [--level L] [--vtu DIR] [--json]
+  lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
+  lipjaw calibrate-jaw [--level L]
   lipjaw mesh [--level L]
   lipjaw bench-cube --case P|M --n 4|8 [--json]";
 
@@ -95,7 +96,9 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
             continue;
         }
         let kv = args.get(i + 1).ok_or("--anatomy needs name=value")?;
-        let (k, v) = kv.split_once('=').ok_or_else(|| format!("--anatomy {kv}: expected name=value"))?;
+        let (k, v) = kv
+            .split_once('=')
+            .ok_or_else(|| format!("--anatomy {kv}: expected name=value"))?;
         let v: f64 = v.parse().map_err(|e| format!("--anatomy {kv}: {e}"))?;
         set_anatomy(&mut cfg.anatomy, k, v)?;
     }
@@ -212,6 +215,126 @@ fn reproduce(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+/// Finds the opener activation (anterior digastric and inferior lateral pterygoid together) that
+/// opens the jaw by each target with the face attached and the experiment-3 OO activation, by
+/// bisection on the activation (the opening grows monotonically with it).
+fn calibrate_jaw(args: &[String]) -> Result<(), String> {
+    let level = level_of(args)?;
+    let mut base = SimulationConfig {
+        level,
+        ..Default::default()
+    };
+    solver_flags(args, &mut base)?;
+    let template = experiment(3).ok_or("no experiment 3")?.remove(0);
+    let opening = |a: f64| -> Result<f64, String> {
+        let mut case = template.clone();
+        for (_, p) in case.jaw_muscles.iter_mut() {
+            *p = lipjaw::scene::Profile::paper_ramp(a);
+        }
+        let r = run_case(&base, &case, COMMUNICATION_STEP).map_err(|e| e.to_string())?;
+        eprintln!(
+            "  activation {a:.4} → jaw opening {:.2} mm",
+            r.metrics.jaw_opening_mm
+        );
+        Ok(r.metrics.jaw_opening_mm)
+    };
+    let rest = opening(0.0)?;
+    println!(
+        "opener activation 0: jaw opening {rest:.2} mm (gravity against the face and bite stop)"
+    );
+    for target in [10.0, 16.0, 21.0] {
+        let (mut lo, mut hi) = (0.0f64, 1.0f64);
+        let mut best = (f64::INFINITY, 0.0, 0.0);
+        for _ in 0..12 {
+            let mid = 0.5 * (lo + hi);
+            let o = opening(mid)?;
+            if (o - target).abs() < best.0 {
+                best = ((o - target).abs(), mid, o);
+            }
+            if (o - target).abs() < 0.25 {
+                break;
+            }
+            if o < target { lo = mid } else { hi = mid }
+        }
+        println!(
+            "target {target:.0} mm: opener activation {:.4} gives {:.2} mm",
+            best.1, best.2
+        );
+    }
+    Ok(())
+}
+
+/// Runs one case; optionally writes the face at rest and every 50 ms as `.vtu` for ParaView.
+fn run(args: &[String]) -> Result<(), String> {
+    use lipjaw::runner::apply_inputs;
+    use lipjaw::simulation::Simulation;
+    let n: u32 = flag(args, "--experiment")
+        .and_then(|s| s.parse().ok())
+        .ok_or("--experiment N is required")?;
+    let name = flag(args, "--case").ok_or("--case NAME is required")?;
+    let case = experiment(n)
+        .ok_or_else(|| format!("no experiment {n}"))?
+        .into_iter()
+        .find(|c| c.name == name)
+        .ok_or_else(|| format!("no case {name} in experiment {n}"))?;
+    let mut cfg = SimulationConfig {
+        level: level_of(args)?,
+        scene: case.scene,
+        ..Default::default()
+    };
+    solver_flags(args, &mut cfg)?;
+    let vtu = flag(args, "--vtu").map(std::path::PathBuf::from);
+    if let Some(d) = &vtu {
+        std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
+    }
+    let mut sim = Simulation::new(cfg).map_err(|e| e.to_string())?;
+    let write = |sim: &Simulation, k: usize| -> Result<(), String> {
+        let Some(d) = &vtu else { return Ok(()) };
+        let f = sim.face();
+        let x = &sim.positions()[..f.face_nodes];
+        let disp: Vec<lipjaw::Vec3> = x.iter().zip(&f.mesh.nodes).map(|(a, b)| a - b).collect();
+        let act: Vec<f64> = f
+            .element_oo
+            .iter()
+            .map(|s| s.map_or(0.0, |s| sim.oo_activation(s)))
+            .collect();
+        let ring: Vec<f64> = f
+            .element_oo
+            .iter()
+            .map(|s| s.map_or(0.0, |s| s.ring as f64))
+            .collect();
+        let path = d.join(format!("{name}_{k:04}.vtu"));
+        lipjaw::mesh::write_vtu(
+            &path,
+            x,
+            &f.mesh.elements,
+            &[("displacement", &disp)],
+            &[("activation", &act), ("oo_ring", &ring)],
+        )
+        .map_err(|e| format!("{}: {e}", path.display()))
+    };
+    write(&sim, 0)?;
+    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
+    for k in 0..steps {
+        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
+        sim.advance(COMMUNICATION_STEP).map_err(|e| e.to_string())?;
+        if (k + 1) % 10 == 0 {
+            write(&sim, k + 1)?;
+        }
+    }
+    let m = sim.metrics();
+    println!(
+        "{name}: Pu {:.2} Pl {:.2} W {:.2} H {:.2} A {:.1} jaw {:.2}",
+        m.upper_protrusion_mm,
+        m.lower_protrusion_mm,
+        m.opening_width_mm,
+        m.opening_height_mm,
+        m.opening_area_mm2,
+        m.jaw_opening_mm
+    );
+    Ok(())
+}
+
 fn mesh(args: &[String]) -> Result<(), String> {
     let levels = match flag(args, "--level") {
         Some(_) => vec![level_of(args)?],
@@ -234,6 +357,8 @@ fn main() -> ExitCode {
     let res = match args.get(1).map(|s| s.as_str()) {
         Some("reproduce") => reproduce(&args[2..]),
         Some("mesh") => mesh(&args[2..]),
+        Some("run") => run(&args[2..]),
+        Some("calibrate-jaw") => calibrate_jaw(&args[2..]),
         Some("bench-cube") => {
             return match lipjaw::fem::bench_cube::cli(&args[2..]) {
                 0 => ExitCode::SUCCESS,

@@ -312,8 +312,11 @@ pub struct Case {
 
 /// The jaw opener activation levels of experiment 3 (anterior digastric and inferior lateral
 /// pterygoid together), found by calibration so that the jaw opens by about 10, 16 and 21 mm with
-/// the face attached (see the README's calibration note).
-pub const EXPERIMENT3_OPENER_LEVELS: [(f64, f64); 3] = [(10.0, 0.10), (16.0, 0.20), (21.0, 0.30)];
+/// the face attached: `lipjaw calibrate-jaw` bisects the opener activation in the experiment-3
+/// scene (OO upper 3 + lower 2 at 0.5, default mesh level) until the opening at 500 ms is within
+/// 0.25 mm of the target (measured 9.80, 16.11 and 21.01 mm).
+pub const EXPERIMENT3_OPENER_LEVELS: [(f64, f64); 3] =
+    [(10.0, 0.219), (16.0, 0.375), (21.0, 0.656)];
 
 /// An experiment's cases.
 pub fn experiment(n: u32) -> Option<Vec<Case>> {

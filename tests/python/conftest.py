@@ -2,7 +2,7 @@
 
 Environment:
 - ``LIPJAW_FMU``: the FMU to test (default ``target/fmu/LipJaw.fmu`` of this repository).
-- ``LIPJAW_TEST_LEVEL``: ``mesh.level`` of the paper and stability runs (default 0, the coarsest,
+- ``LIPJAW_TEST_LEVEL``: ``mesh.level`` of the paper and stability runs (default 1, the default level,
   which keeps the suite to a few minutes).
 - ``LIPJAW_JOBS``: processes for the independent paper runs (default 2).
 - ``LIPJAW_CLI``: the library runner binary (default ``target/release/lipjaw``; built with cargo
@@ -33,7 +33,7 @@ def fmu_path() -> pathlib.Path:
 
 
 def test_level() -> int:
-    return int(os.environ.get("LIPJAW_TEST_LEVEL", "0"))
+    return int(os.environ.get("LIPJAW_TEST_LEVEL", "1"))
 
 
 test_level.__test__ = False  # not a test

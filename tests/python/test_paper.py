@@ -2,7 +2,7 @@
 results equal to the library runner's (``lipjaw reproduce --json``).
 
 All 19 cases of experiments 1-3 run once per session (conftest ``paper_runs``) at
-``LIPJAW_TEST_LEVEL`` (default 0) with ``fmpy.simulate_fmu`` and the paper's protocol as the input
+``LIPJAW_TEST_LEVEL`` (default 1) with ``fmpy.simulate_fmu`` and the paper's protocol as the input
 signal; the tables beside the paper's values with per-cell errors are printed at the end of the
 run. Findings our model does not reproduce are listed in ``known_disagreements.py`` (xfail strict).
 """
