@@ -178,13 +178,15 @@ def input_signal(case: Case, comm_step: float = COMM_STEP):
 
     n = int(round(case.duration / comm_step))
     profiles = case.profiles()
-    names = sorted(profiles)
+    # Every input gets a column (zero when the case does not drive it), so that fmpy does not
+    # warn about missing inputs and the FMU sees its start value 0 explicitly.
+    names = sorted(set(all_oo_inputs()) | set(JAW_MUSCLES) | set(profiles))
     dtype = [("time", np.float64)] + [(name, np.float64) for name in names]
     sig = np.zeros(n + 1, dtype=dtype)
     for k in range(n + 1):
         t = k * comm_step
         sig["time"][k] = t
-        for name in names:
+        for name in profiles:
             sig[name][k] = profile_at(profiles[name], t)
     return sig
 

@@ -52,13 +52,46 @@ pub fn frontal_opening(
     centre: Vec3,
     scratch: &mut Vec<(f64, f64)>,
 ) -> Opening {
-    // Work in mm.
+    // Work in mm. Triangles are projected once and bucketed by x (1 mm bins), so a scan line
+    // only visits the triangles that can cross it.
     let cx = centre.x * 1e3;
     let cy = centre.y * 1e3;
+    let proj: Vec<[(f64, f64); 3]> = triangles
+        .iter()
+        .map(|t| std::array::from_fn(|k| (x[t[k]].x * 1e3, x[t[k]].y * 1e3)))
+        .collect();
+    let x_lo = proj
+        .iter()
+        .flatten()
+        .map(|p| p.0)
+        .fold(f64::INFINITY, f64::min);
+    let x_hi = proj
+        .iter()
+        .flatten()
+        .map(|p| p.0)
+        .fold(f64::NEG_INFINITY, f64::max);
+    const BIN_MM: f64 = 1.0;
+    let nbins = if x_hi > x_lo {
+        ((x_hi - x_lo) / BIN_MM).ceil() as usize + 1
+    } else {
+        1
+    };
+    let bin_of = |xs: f64| (((xs - x_lo) / BIN_MM).floor().max(0.0) as usize).min(nbins - 1);
+    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nbins];
+    for (i, p) in proj.iter().enumerate() {
+        let lo = p.iter().map(|q| q.0).fold(f64::INFINITY, f64::min);
+        let hi = p.iter().map(|q| q.0).fold(f64::NEG_INFINITY, f64::max);
+        for b in bins.iter_mut().take(bin_of(hi) + 1).skip(bin_of(lo)) {
+            b.push(i as u32);
+        }
+    }
     let covered = |xs: f64, scratch: &mut Vec<(f64, f64)>| {
         scratch.clear();
-        for t in triangles {
-            let p: [(f64, f64); 3] = std::array::from_fn(|k| (x[t[k]].x * 1e3, x[t[k]].y * 1e3));
+        if xs < x_lo || xs > x_hi {
+            return;
+        }
+        for &ti in &bins[bin_of(xs)] {
+            let p = &proj[ti as usize];
             let (lo, hi) = (
                 p.iter().map(|q| q.0).fold(f64::INFINITY, f64::min),
                 p.iter().map(|q| q.0).fold(f64::NEG_INFINITY, f64::max),

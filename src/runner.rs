@@ -6,7 +6,7 @@
 use crate::config::SimulationConfig;
 use crate::metrics::LipMetrics;
 use crate::scene::Case;
-use crate::simulation::{ConfigError, Simulation, StepFailure};
+use crate::simulation::{ConfigError, Simulation, StageCounters, StepFailure};
 use std::time::Instant;
 
 /// The default communication step (s), the FMU's DefaultExperiment step.
@@ -31,6 +31,8 @@ pub struct CaseResult {
     pub max_penetration_mm: f64,
     /// Metrics at every communication point (time s, metrics).
     pub history: Vec<(f64, LipMetrics)>,
+    /// Wall time per stage and the unknown count.
+    pub counters: StageCounters,
 }
 
 /// Why a run stopped.
@@ -85,6 +87,7 @@ pub fn run_case(
         max_volume_change: 0.0,
         max_penetration_mm: 0.0,
         history: vec![(0.0, sim.metrics())],
+        counters: StageCounters::default(),
     };
     for k in 0..n {
         let t = k as f64 * comm_step;
@@ -98,6 +101,7 @@ pub fn run_case(
             .push(((k + 1) as f64 * comm_step, sim.metrics()));
     }
     res.metrics = sim.metrics();
+    res.counters = sim.counters();
     res.wall_s = t0.elapsed().as_secs_f64();
     Ok(res)
 }
