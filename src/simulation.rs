@@ -290,20 +290,33 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
             y_max: f64::INFINITY,
         };
         if scene.dynamic_jaw {
+            // Upper-lip and cheek nodes above the opening touch the skull-fixed upper incisors;
+            // those below touch the lower incisors, which move with the mandible (frame nodes).
             let [a, b] = face.jaw_frame_nodes;
             let frame = Some(([a, b], [rest[a], rest[b]]));
+            let (mut up, mut lo) = (Vec::new(), Vec::new());
+            for (&n, &ar) in slaves.iter().zip(&areas) {
+                if rest[n].y >= 0.0 {
+                    up.push((n, ar))
+                } else {
+                    lo.push((n, ar))
+                }
+            }
+            let (up_n, up_a): (Vec<usize>, Vec<f64>) = up.into_iter().unzip();
+            let (lo_n, lo_a): (Vec<usize>, Vec<f64>) = lo.into_iter().unzip();
             let upper = TeethRange {
                 y_min: edge,
                 y_max: f64::INFINITY,
             };
+            let lower_tip = edge + cfg.anatomy.overbite_mm * 1e-3;
             let lower = TeethRange {
                 y_min: f64::NEG_INFINITY,
-                y_max: edge,
+                y_max: lower_tip,
             };
             contributors.push(Box::new(TeethContact::new(
                 "lips-upper-teeth",
-                slaves.clone(),
-                &areas,
+                up_n,
+                &up_a,
                 face.teeth,
                 upper,
                 None,
@@ -311,8 +324,8 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
             )));
             contributors.push(Box::new(TeethContact::new(
                 "lips-lower-teeth",
-                slaves,
-                &areas,
+                lo_n,
+                &lo_a,
                 face.teeth,
                 lower,
                 frame,

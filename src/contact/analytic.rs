@@ -440,3 +440,96 @@ impl ForceContributor for PairedNodeContact {
         &self.name
     }
 }
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn rot_x(theta: f64, v: Vec3) -> Vec3 {
+        // Rotation about +x by theta (right-handed): y' = c y − s z, z' = s y + c z.
+        let (c, s) = (theta.cos(), theta.sin());
+        Vec3::new(v.x, c * v.y - s * v.z, s * v.y + c * v.z)
+    }
+
+    #[test]
+    fn moving_frame_maps_body_points_back_to_rest() {
+        let profile = TeethProfile {
+            arch_radius: 0.045,
+            overjet: 0.005,
+            edge: -0.0015,
+            transition: 0.003,
+        };
+        let a0 = Vec3::new(0.0, 0.0019, -0.005);
+        let b0 = a0 + Vec3::new(0.0, 0.0, -0.04);
+        let c = TeethContact::new(
+            "t",
+            vec![0],
+            &[1e-5],
+            profile,
+            TeethRange {
+                y_min: f64::NEG_INFINITY,
+                y_max: f64::INFINITY,
+            },
+            Some(([1, 2], [a0, b0])),
+            ContactParams::default(),
+        );
+        let pivot = Vec3::new(0.0, 0.04, -0.09);
+        let shift = Vec3::new(0.0, -0.003, 0.004);
+        let pose = |p: Vec3, th: f64| pivot + rot_x(th, p - pivot) + shift;
+        let p0 = Vec3::new(0.01, -0.01, 0.002);
+        for th in [-0.3, 0.1, 0.4] {
+            let fp = c.to_frame(&pose(p0, th), pose(a0, th), pose(b0, th));
+            assert!(
+                (fp.local - p0).norm() < 1e-12,
+                "θ {th}: {:?} vs {:?}",
+                fp.local,
+                p0
+            );
+        }
+    }
+
+    #[test]
+    fn moving_frame_gradient_matches_finite_differences() {
+        let profile = TeethProfile {
+            arch_radius: 0.045,
+            overjet: 0.005,
+            edge: -0.0015,
+            transition: 0.003,
+        };
+        let a0 = Vec3::new(0.0, 0.0019, -0.005);
+        let b0 = a0 + Vec3::new(0.0, 0.0, -0.04);
+        let c = TeethContact::new(
+            "t",
+            vec![0],
+            &[1e-5],
+            profile,
+            TeethRange {
+                y_min: f64::NEG_INFINITY,
+                y_max: f64::INFINITY,
+            },
+            Some(([1, 2], [a0, b0])),
+            ContactParams::default(),
+        );
+        let base = [
+            Vec3::new(0.004, -0.006, -0.0052),
+            a0 + Vec3::new(0.0, -0.001, 0.0005),
+            b0 + Vec3::new(0.0, 0.002, 0.0),
+        ];
+        let (_, grad, g) = c.eval_at(&base, 0).unwrap();
+        let h = 1e-7;
+        for w in 0..3 {
+            for k in 0..3 {
+                let mut p = base;
+                let mut m = base;
+                p[w][k] += h;
+                m[w][k] -= h;
+                let fd = (c.eval_at(&p, 0).unwrap().2 - c.eval_at(&m, 0).unwrap().2) / (2.0 * h);
+                assert!(
+                    (fd - grad[w][k]).abs() < 1e-6,
+                    "node {w} comp {k}: fd {fd} vs {} (g {g})",
+                    grad[w][k]
+                );
+            }
+        }
+    }
+}

@@ -359,9 +359,14 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
     let mut node_role = vec![NodeRole::Free; face_nodes];
     let umax = a.face_half_width_mm;
     for (n, &(u, vg, w)) in param.iter().enumerate() {
-        let rim = (u.abs() - umax).abs() < 1e-9
-            || (vg - a.face_top_mm).abs() < 1e-9
-            || (vg + a.face_bottom_mm).abs() < 1e-9;
+        // The rim is held where it meets bone: the upper rim (below the nose) and the lateral
+        // rim above the upper lip on the skull, the lower rim and the lateral rim below the lower
+        // lip on the mandible. Between them the lateral rim cuts through the cheek and is left
+        // free, so that opening the jaw stretches the whole cheek rather than one element.
+        let lateral = (u.abs() - umax).abs() < 1e-9;
+        let rim = (vg - a.face_top_mm).abs() < 1e-9
+            || (vg + a.face_bottom_mm).abs() < 1e-9
+            || (lateral && (vg > a.upper_lip_height_mm || vg < -a.lower_lip_height_mm));
         let below = vg < 0.0 || (vg == 0.0 && u.abs() < u0 && nodes[n].y < 0.0);
         if rim {
             node_role[n] = if below {

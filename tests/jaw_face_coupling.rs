@@ -1,0 +1,187 @@
+//! The mandible coupled two ways with the face (issue 4): experiment 3's findings, the coupling's
+//! sign, extreme activations, and that jaw-at-rest scenes build no jaw.
+//!
+//! Heavy: run in release mode (`scripts/test` does).
+
+use lipjaw::config::{MeshLevel, SimulationConfig};
+use lipjaw::findings;
+use lipjaw::runner::{COMMUNICATION_STEP, run_case};
+use lipjaw::scene::{Case, JawMuscle, Profile, SceneSpec, experiment, upper_lower_all_layers};
+use lipjaw::simulation::Simulation;
+
+fn jaw_case(name: &str, oo: f64, muscles: Vec<(JawMuscle, Profile)>) -> Case {
+    Case {
+        name: name.into(),
+        scene: SceneSpec {
+            dynamic_jaw: true,
+            ..Default::default()
+        },
+        oo_sets: upper_lower_all_layers(3, 2),
+        oo_profile: Profile::paper_ramp(oo),
+        jaw_muscles: muscles,
+        duration: 0.5,
+    }
+}
+
+#[test]
+fn scenes_with_the_jaw_at_rest_build_no_jaw() {
+    let rest = Simulation::new(SimulationConfig {
+        level: MeshLevel::Coarse,
+        ..Default::default()
+    })
+    .unwrap();
+    assert!(rest.model().bodies().is_empty());
+    let cfg = SimulationConfig {
+        level: MeshLevel::Coarse,
+        scene: SceneSpec {
+            dynamic_jaw: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let jaw = Simulation::new(cfg).unwrap();
+    assert_eq!(jaw.model().bodies().len(), 1);
+    assert!(jaw.model().dofs() > rest.model().dofs());
+}
+
+#[test]
+fn oo_activation_closes_the_free_jaw_slightly() {
+    let base = SimulationConfig {
+        level: MeshLevel::Coarse,
+        ..Default::default()
+    };
+    let passive = run_case(&base, &jaw_case("passive", 0.0, vec![]), COMMUNICATION_STEP).unwrap();
+    let active = run_case(&base, &jaw_case("oo", 0.5, vec![]), COMMUNICATION_STEP).unwrap();
+    let (o0, o1) = (
+        passive.metrics.jaw_opening_mm,
+        active.metrics.jaw_opening_mm,
+    );
+    eprintln!("jaw opening: passive {o0:.3} mm, OO upper 3 + lower 2 at 0.5: {o1:.3} mm");
+    assert!(o1 < o0, "OO activation should close the jaw, not open it");
+    assert!(o0 - o1 < 5.0, "…slightly");
+}
+
+#[test]
+fn all_jaw_muscles_at_full_activation_complete_within_anatomical_limits() {
+    let base = SimulationConfig {
+        level: MeshLevel::Coarse,
+        ..Default::default()
+    };
+    let all: Vec<(JawMuscle, Profile)> = JawMuscle::ALL
+        .iter()
+        .map(|&m| (m, Profile::paper_ramp(1.0)))
+        .collect();
+    let r = run_case(&base, &jaw_case("all-at-1", 0.0, all), COMMUNICATION_STEP).unwrap();
+    let m = r.metrics;
+    eprintln!(
+        "all at 1: jaw {:.2} mm, dV {:.4}, substeps {}",
+        m.jaw_opening_mm, r.max_volume_change, r.substeps
+    );
+    for v in [
+        m.jaw_opening_mm,
+        m.upper_protrusion_mm,
+        m.lower_protrusion_mm,
+        m.opening_area_mm2,
+    ] {
+        assert!(v.is_finite());
+    }
+    assert!((-5.0..=50.0).contains(&m.jaw_opening_mm));
+    assert!(
+        r.max_volume_change < 0.05,
+        "volume change {}",
+        r.max_volume_change
+    );
+}
+
+/// Openers at 1.0 open the jaw past about 25 mm, where the lower lip folds over the lower incisors
+/// and an element inverts (known limitation, README). The contract that must hold meanwhile: the
+/// failing communication step is refused, the state is rolled back exactly to its start, and the
+/// outputs up to there are finite and within anatomical limits.
+#[test]
+fn openers_at_full_activation_fail_cleanly_with_the_state_restored() {
+    let cfg = SimulationConfig {
+        level: MeshLevel::Coarse,
+        scene: SceneSpec {
+            dynamic_jaw: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    };
+    let mut sim = Simulation::new(cfg).unwrap();
+    let ramp = Profile::paper_ramp(1.0);
+    let mut failed = false;
+    for k in 0..100 {
+        let a = ramp.at(k as f64 * COMMUNICATION_STEP);
+        sim.set_jaw_activation(JawMuscle::AnteriorDigastric, a);
+        sim.set_jaw_activation(JawMuscle::InferiorLateralPterygoid, a);
+        let before = sim.save_state();
+        match sim.advance(COMMUNICATION_STEP) {
+            Ok(_) => {
+                let m = sim.metrics();
+                assert!(m.jaw_opening_mm.is_finite() && m.jaw_opening_mm <= 50.0);
+            }
+            Err(e) => {
+                eprintln!(
+                    "openers at 1: refused at t = {:.3} s: {}",
+                    sim.time(),
+                    e.reason
+                );
+                assert_eq!(sim.save_state(), before, "state not rolled back");
+                failed = true;
+                break;
+            }
+        }
+    }
+    eprintln!(
+        "openers at 1: jaw {:.2} mm at t = {:.3} s (completed: {})",
+        sim.metrics().jaw_opening_mm,
+        sim.time(),
+        !failed
+    );
+}
+
+#[test]
+fn experiment_3_reproduces_the_findings() {
+    let base = SimulationConfig::default();
+    let res: Vec<(String, lipjaw::metrics::LipMetrics)> = experiment(3)
+        .unwrap()
+        .iter()
+        .map(|c| {
+            let r = run_case(&base, c, COMMUNICATION_STEP).unwrap();
+            eprintln!(
+                "{}: jaw {:.2} mm Pu {:.2} Pl {:.2} W {:.2} H {:.2} A {:.1}",
+                c.name,
+                r.metrics.jaw_opening_mm,
+                r.metrics.upper_protrusion_mm,
+                r.metrics.lower_protrusion_mm,
+                r.metrics.opening_width_mm,
+                r.metrics.opening_height_mm,
+                r.metrics.opening_area_mm2
+            );
+            assert!(
+                r.max_penetration_mm <= 0.1,
+                "{}: penetration {}",
+                c.name,
+                r.max_penetration_mm
+            );
+            (c.name.clone(), r.metrics)
+        })
+        .collect();
+    // The calibrated opener levels reach their targets within 1 mm.
+    for ((_, m), (target, _)) in res.iter().zip(lipjaw::scene::EXPERIMENT3_OPENER_LEVELS) {
+        assert!(
+            (m.jaw_opening_mm - target).abs() < 1.0,
+            "jaw opening {} vs {target}",
+            m.jaw_opening_mm
+        );
+    }
+    for f in findings::experiment3(&res) {
+        eprintln!(
+            "[{}] {} — {}",
+            if f.holds { "holds" } else { "FAILS" },
+            f.statement,
+            f.detail
+        );
+        assert!(f.holds, "{}: {}", f.id, f.detail);
+    }
+}
