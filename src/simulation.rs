@@ -278,7 +278,11 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
         .collect();
 
     let mut contributors: Vec<Box<dyn ForceContributor>> = Vec::new();
-    let cp = ContactParams::default();
+    // 1e9 N/m³: with 1e8 the lips and teeth penetrated up to 0.12 mm during the ramp (U3L3).
+    let cp = ContactParams {
+        penalty: 1e9,
+        ..ContactParams::default()
+    };
     if scene.lip_teeth_contact {
         let slaves = face.deep_free_nodes.clone();
         let areas: Vec<f64> = slaves.iter().map(|&n| face.node_area[n]).collect();
@@ -351,8 +355,15 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
             .zip(face.lower_margin_nodes.iter().copied())
             .collect();
         let areas: Vec<f64> = pairs.iter().map(|&(u, _)| face.node_area[u]).collect();
+        // The lips press on each other with most of the OO force: ten times the default
+        // penalty keeps the penetration under 0.1 mm during the ramp, before the multipliers
+        // catch up (measured 0.104 mm with the default in U3L3).
+        let lips = ContactParams {
+            penalty: 10.0 * cp.penalty,
+            ..cp
+        };
         contributors.push(Box::new(PairedNodeContact::new(
-            "lip-lip", pairs, &areas, cp,
+            "lip-lip", pairs, &areas, lips,
         )));
     }
 

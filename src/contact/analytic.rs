@@ -322,7 +322,9 @@ impl ForceContributor for TeethContact {
     fn max_penetration(&self, x: &[Vec3]) -> f64 {
         (0..self.slaves.len())
             .filter_map(|i| self.eval(x, i))
-            .map(|(_, _, g)| (-g).max(0.0))
+            // Off its zero set g is the radial distance; divided by |∇g| it is the first-order
+            // normal distance, which is what penetration means.
+            .map(|(_, grad, g)| (-g / grad[0].norm().max(1e-12)).max(0.0))
             .fold(0.0, f64::max)
     }
 
