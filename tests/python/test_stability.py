@@ -141,3 +141,40 @@ def test_discard_reports_last_successful_time(fmu, level):
                 return
     pytest.skip(f"no way found yet to force a failing step (tried {tried}); the discard "
                 "contract is checked whenever a stability case discards")
+
+
+# ---------------------------------------------------------------------------------------------
+# A quick subset of the named cases of scripts/report-stability (the report runs them all): the
+# same case definitions and checks, shortened. Each completes, or discards cleanly (outputs
+# unchanged, last successful time truthful, saved state restorable); on every accepted point the
+# outputs are finite and bounded, max|J - 1| < report_stability.VC_BOUND and the contact
+# penetration < report_stability.PEN_BOUND mm.
+
+import report_stability as rs  # noqa: E402
+
+QUICK_CASES = {
+    # name in report_stability.cases -> communication plan [(h s, steps)] (shortened)
+    "bulkModulus=1e+08": [(0.005, 30)],
+    "c10x100": [(0.005, 30)],
+    "openers=1+OO=1": [(0.005, 30)],
+    "comm1e-5": [(1e-5, 200)],
+}
+
+
+@pytest.mark.parametrize("name", list(QUICK_CASES))
+def test_named_stability_case(fmu, level, name):
+    case = dict(rs.cases(fmu.vars)[name])
+    case["plan"] = QUICK_CASES[name]
+    if name == "comm1e-5":  # the activation ramp must still happen within the shortened run
+        case["inputs"] = {s: rs._ramp(0.5, 0.002, 0.002) for s in case["inputs"]}
+    r = rs.child({"fmu_dir": str(fmu.dir), "level": level, "case": case})
+    assert r["outcome"] in ("OK", "Discard (clean)"), f"{name}: {r['outcome']}: {r['detail']}"
+    if r["outcome"] == "OK":
+        n = sum(k for _, k in case["plan"])
+        assert math.isclose(r["t_end"], sum(h * k for h, k in case["plan"]), rel_tol=1e-9)
+        assert r["internal_steps"] >= n, r
+        assert r["newton_iterations"] >= r["internal_steps"], r
+    assert 0 <= r["max_volume_change"] < rs.VC_BOUND, r
+    assert 0 <= r["max_penetration_mm"] < rs.PEN_BOUND, r
+    for k, v in r.get("final", {}).items():
+        assert math.isfinite(v), (k, v)

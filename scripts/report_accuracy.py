@@ -1,0 +1,419 @@
+"""Error against run time (issue 7 §1): fixed scenes across mesh levels, step sizes, modes, tolerances.
+
+Scenes: the best rounding configuration of experiment 2 (``U3L2``) and experiment 3 at about
+16 mm jaw opening (``jaw16``). Every combination runs through the FMU (the shipped product) with
+fmpy, each in its own child process so that its peak resident memory can be read from the child's
+own rusage (``os.wait4``; ``getrusage(RUSAGE_CHILDREN).ru_maxrss`` is the maximum over *all* children
+reaped so far, so it is recorded too but is only a running maximum).
+
+Why the FMU and not ``lipjaw reproduce``: the CLI runner advances in fixed 5 ms communication
+steps and the internal step is ``min(solver.stepSize, communication step)``, so ``--step-ms`` above
+5 has no effect there. Here the communication step is ``max(5 ms, internal step)``: inputs are then
+sampled at the internal step, which is part of what a larger step costs in accuracy (the ramp ends
+at 400 ms and every step size here divides 400 ms, so the held level is reached exactly).
+
+Grid: a full factorial (4 levels x 6 steps x 4 solver settings x 2 scenes = 192 runs, level 3
+taking minutes each) does not fit a 2-core machine, so the sweep is one factor at a time around the
+defaults (level 1, 5 ms, linearly implicit) plus a refinement chain to the reference. The reference
+is the finest combination that ran: ideally level 3, 1 ms, full Newton 1e-8. Its neighbours one notch
+coarser (one level coarser; the next step size up) are run too and their differences from the
+reference are reported as the convergence argument.
+
+Error measures (per scene): for each metric m, |m - m_ref| and |m - m_paper|; the scalar used for the
+figure and the Pareto front is the largest length error over Pu, Pl, W, H (and the jaw opening in
+experiment 3), in mm. The area A (mm^2) is reported per column but not mixed into the scalar.
+
+Usage: scripts/report-accuracy [--quick] [--budget-s S] [--out DIR]
+"""
+
+from __future__ import annotations
+
+import argparse
+import csv
+import dataclasses
+import json
+import math
+import os
+import pathlib
+import resource
+import subprocess
+import sys
+import time
+
+HERE = pathlib.Path(__file__).resolve().parent
+sys.path.insert(0, str(HERE))
+import lipjaw_experiments as lx  # noqa: E402
+
+REPO = HERE.parent
+LENGTH_METRICS = ("Pu", "Pl", "W", "H")
+ALL_METRICS = ("Pu", "Pl", "W", "H", "A", "jaw_opening")
+#: (experiment, case name) of the two fixed scenes.
+SCENES = {"U3L2": 2, "jaw16": 3}
+#: The library defaults (src/config.rs SolverSettings::default, MeshLevel::Default).
+DEFAULT = dict(level=1, step_ms=5.0, mode="LI", tol=1e-6)
+
+
+@dataclasses.dataclass(frozen=True)
+class Combo:
+    """One solver/mesh combination (a scene is run with it)."""
+
+    level: int
+    step_ms: float
+    mode: str  # "LI" (linearly implicit) or "N" (full Newton)
+    tol: float  # only meaningful for Newton
+
+    @property
+    def label(self) -> str:
+        s = f"L{self.level} {self.step_ms:g}ms "
+        return s + ("LI" if self.mode == "LI" else f"N{self.tol:.0e}")
+
+    def fineness(self) -> tuple:
+        """Sort key: larger is finer (level, then smaller step, then Newton, then tighter tol)."""
+        return (self.level, -self.step_ms, self.mode == "N", -self.tol if self.mode == "N" else 0.0)
+
+    def start_values(self) -> dict:
+        return {
+            "solver.stepSize": self.step_ms * 1e-3,
+            "solver.fullNewton": self.mode == "N",
+            "solver.tolerance": self.tol,
+        }
+
+    def is_default(self) -> bool:
+        return (self.level, self.step_ms, self.mode) == (DEFAULT["level"], DEFAULT["step_ms"], DEFAULT["mode"])
+
+
+STEPS = (1.0, 2.5, 5.0, 10.0, 25.0, 50.0)
+TOLS = (1e-4, 1e-6, 1e-8)
+
+
+def full_grid() -> tuple[list[Combo], Combo, list[Combo]]:
+    """(combinations, reference, reference neighbours) of the full sweep."""
+    c: set[Combo] = set()
+    for lev in range(4):  # mesh levels at the default solver
+        c.add(Combo(lev, 5.0, "LI", 1e-6))
+    for lev in (0, 1):  # step sizes, linearly implicit, on the two cheap levels
+        for s in STEPS:
+            c.add(Combo(lev, s, "LI", 1e-6))
+    for lev in (0, 1):  # Newton tolerances at the default step
+        for tol in TOLS:
+            c.add(Combo(lev, 5.0, "N", tol))
+    for s in (1.0, 10.0, 25.0, 50.0):  # Newton step sizes at level 1
+        c.add(Combo(1, s, "N", 1e-6))
+    ref = Combo(3, 1.0, "N", 1e-8)
+    neighbours = [Combo(2, 1.0, "N", 1e-8), Combo(3, 2.5, "N", 1e-8)]
+    c.update([ref, *neighbours, Combo(2, 5.0, "N", 1e-8), Combo(3, 5.0, "N", 1e-8)])
+    return sorted(c, key=Combo.fineness), ref, neighbours
+
+
+def quick_grid() -> tuple[list[Combo], Combo, list[Combo]]:
+    """A few-minute subset on levels 0-1: the reference is level 1, 2.5 ms, Newton 1e-8."""
+    c = [Combo(0, s, "LI", 1e-6) for s in (5.0, 10.0, 25.0, 50.0)]
+    c += [Combo(0, 5.0, "N", 1e-6), Combo(1, 5.0, "LI", 1e-6), Combo(1, 25.0, "LI", 1e-6)]
+    ref = Combo(1, 2.5, "N", 1e-8)
+    neighbours = [Combo(0, 2.5, "N", 1e-8), Combo(1, 5.0, "N", 1e-8)]
+    return sorted(set(c + [ref, *neighbours]), key=Combo.fineness), ref, neighbours
+
+
+# ---------------------------------------------------------------------------------------------
+# The child: one scene with one combination through the FMU; prints one JSON line.
+
+def child(spec: dict) -> None:
+    case = next(c for c in lx.experiment(spec["experiment"]) if c.name == spec["case"])
+    combo = Combo(**spec["combo"])
+    comm = max(lx.COMM_STEP, combo.step_ms * 1e-3)
+    out: dict = {"ok": False}
+    try:
+        run = lx.run_case(spec["fmu"], case, combo.level, combo.start_values(), comm_step=comm)
+        h = run.history
+        out = {
+            "ok": True,
+            "wall_s": run.wall_s,
+            "final": run.final,
+            "newton_iterations": sum(h.get("diagnostics.newtonIterations", [0])[1:]),
+            "substeps": sum(h.get("diagnostics.substeps", [0])[1:]),
+            "internal_steps": sum(h.get("diagnostics.internalSteps", [0])[1:]),
+            "max_volume_change": max(h.get("diagnostics.maxVolumeChange", [math.nan])),
+            "max_penetration_mm": max(h.get("diagnostics.maxPenetration", [math.nan])),  # mm
+        }
+    except Exception as e:  # a failed combination is a result, not a crash of the report
+        out = {"ok": False, "error": f"{type(e).__name__}: {e}"[:500]}
+    print("RESULT " + json.dumps(out), flush=True)
+
+
+def run_child_rusage(fmu: str, case: str, combo: Combo, timeout_s: float) -> dict:
+    """Runs one scene with one combination in a fresh interpreter, reaping the child with ``os.wait4`` to get its own peak RSS."""
+    spec = {"fmu": fmu, "case": case, "experiment": SCENES[case], "combo": dataclasses.asdict(combo)}
+    t0 = time.perf_counter()
+    r, w = os.pipe()
+    pid = os.fork()
+    if pid == 0:  # child: exec a fresh interpreter with stdout into the pipe
+        os.close(r)
+        os.dup2(w, 1)
+        devnull = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(devnull, 2)
+        os.execv(sys.executable, [sys.executable, __file__, "--child", json.dumps(spec)])
+    os.close(w)
+    chunks = []
+    deadline = t0 + timeout_s
+    import select
+    killed = False
+    while True:
+        left = deadline - time.perf_counter()
+        if left <= 0:
+            os.kill(pid, 9)
+            killed = True
+            break
+        ready, _, _ = select.select([r], [], [], min(left, 5.0))
+        if ready:
+            b = os.read(r, 65536)
+            if not b:
+                break
+            chunks.append(b)
+    os.close(r)
+    _, status, ru = os.wait4(pid, 0)
+    res: dict = {"ok": False, "error": f"exit status {status}"}
+    if killed:
+        res = {"ok": False, "error": f"timeout after {timeout_s:.0f} s"}
+    for line in b"".join(chunks).decode("utf-8", "replace").splitlines():
+        if line.startswith("RESULT "):
+            res = json.loads(line[7:])
+    res["process_s"] = time.perf_counter() - t0
+    res["peak_rss_mb"] = ru.ru_maxrss / 1024.0  # Linux: kB
+    res["rusage_children_max_mb"] = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024.0
+    return res
+
+
+# ---------------------------------------------------------------------------------------------
+# Analysis.
+
+def pareto(points: list[tuple[float, float]]) -> list[bool]:
+    """Non-dominated flags for (cost, error) pairs: no other point is at least as good in both and
+    better in one."""
+    flags = []
+    for i, (c, e) in enumerate(points):
+        dom = any((c2 <= c and e2 <= e) and (c2 < c or e2 < e) for j, (c2, e2) in enumerate(points) if j != i)
+        flags.append(not dom)
+    return flags
+
+
+def scalar_error(vals: dict, ref: dict, case: str) -> float:
+    keys = list(LENGTH_METRICS) + (["jaw_opening"] if SCENES[case] == 3 else [])
+    errs = [abs(vals[k] - ref[k]) for k in keys if k in vals and k in ref]
+    return max(errs) if errs else math.nan
+
+
+def fmt(x, spec=".3g") -> str:
+    if x is None or (isinstance(x, float) and math.isnan(x)):
+        return "–"
+    return format(x, spec)
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--quick", action="store_true", help="a few-minute subset on levels 0-1")
+    ap.add_argument("--budget-s", type=float, default=math.inf,
+                    help="stop starting new runs once this much wall time is spent (finest last)")
+    ap.add_argument("--timeout-s", type=float, default=1800.0, help="per-run limit")
+    ap.add_argument("--out", default=str(REPO / "target" / "accuracy"))
+    ap.add_argument("--fmu", default=os.environ.get("LIPJAW_FMU", str(REPO / "target" / "fmu" / "LipJaw.fmu")))
+    ap.add_argument("--cases", default="U3L2,jaw16")
+    ap.add_argument("--resume", action="store_true", help="reuse results in OUT/runs.jsonl")
+    ap.add_argument("--child", help=argparse.SUPPRESS)
+    a = ap.parse_args()
+    if a.child:
+        child(json.loads(a.child))
+        return 0
+
+    combos, ref_combo, neighbours = quick_grid() if a.quick else full_grid()
+    cases = [c for c in a.cases.split(",") if c]
+    out = pathlib.Path(a.out)
+    out.mkdir(parents=True, exist_ok=True)
+    log_path = out / "runs.jsonl"
+    done: dict[tuple, dict] = {}
+    if a.resume and log_path.exists():
+        for line in log_path.read_text().splitlines():
+            d = json.loads(line)
+            done[(d["case"], Combo(**d["combo"]))] = d
+    # Cheapest first, so that a budget cuts the expensive refinements, never the sweep.
+    order = sorted(combos, key=lambda c: (c.level, -c.step_ms, c.mode == "N", -c.tol))
+    t_start = time.perf_counter()
+    skipped = []
+    with open(log_path, "a" if a.resume else "w") as log:
+        for combo in order:
+            for case in cases:
+                if (case, combo) in done:
+                    continue
+                if time.perf_counter() - t_start > a.budget_s:
+                    skipped.append((case, combo))
+                    continue
+                res = run_child_rusage(a.fmu, case, combo, a.timeout_s)
+                d = {"case": case, "combo": dataclasses.asdict(combo), **res}
+                done[(case, combo)] = d
+                log.write(json.dumps(d) + "\n")
+                log.flush()
+                status = "ok" if res.get("ok") else res.get("error", "failed")
+                print(f"  {case:6s} {combo.label:18s} {res.get('wall_s', math.nan):8.2f} s "
+                      f"{res.get('peak_rss_mb', math.nan):6.0f} MB  {status}", flush=True)
+    return report(out, cases, combos, ref_combo, neighbours, done, skipped, a.quick)
+
+
+def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> int:
+    paper = lx.load_paper()
+    rows = []
+    ref_used: dict[str, Combo] = {}
+    conv_lines = []
+    for case in cases:
+        ok = [c for c in combos if done.get((case, c), {}).get("ok")]
+        if not ok:
+            continue
+        # The reference: the intended one when it ran, else the finest that did (said so below).
+        ref = ref_combo if ref_combo in ok else max(ok, key=Combo.fineness)
+        ref_used[case] = ref
+        refv = done[(case, ref)]["final"]
+        pcase = next(c for c in lx.experiment(SCENES[case]) if c.name == case)
+        pv = lx.paper_values(paper, pcase)
+        for n in neighbours:
+            if n in ok and n != ref:
+                v = done[(case, n)]["final"]
+                diffs = ", ".join(f"{m} {v[m] - refv[m]:+.3g}" for m in ALL_METRICS if m in v and m in refv)
+                conv_lines.append(f"| {case} | {n.label} − {ref.label} | {diffs} |")
+        for c in combos:
+            d = done.get((case, c))
+            if d is None:
+                continue
+            row = {"case": case, "level": c.level, "step_ms": c.step_ms, "mode": c.mode,
+                   "tolerance": c.tol if c.mode == "N" else "", "label": c.label,
+                   "status": "ok" if d.get("ok") else d.get("error", "failed"),
+                   "wall_s": d.get("wall_s", math.nan), "process_s": d.get("process_s", math.nan),
+                   "peak_rss_mb": d.get("peak_rss_mb", math.nan),
+                   "rusage_children_max_mb": d.get("rusage_children_max_mb", math.nan),
+                   "newton_iterations": d.get("newton_iterations", ""),
+                   "substeps": d.get("substeps", ""), "internal_steps": d.get("internal_steps", ""),
+                   "max_volume_change": d.get("max_volume_change", math.nan),
+                   "max_penetration_mm": d.get("max_penetration_mm", math.nan),
+                   "is_reference": c == ref, "is_default": c.is_default()}
+            v = d.get("final", {})
+            for m in ALL_METRICS:
+                row[m] = v.get(m, math.nan)
+                row[f"err_ref_{m}"] = v[m] - refv[m] if m in v and m in refv else math.nan
+                row[f"err_paper_{m}"] = v[m] - pv[m] if m in v and m in pv else math.nan
+            row["err_ref_max_mm"] = scalar_error(v, refv, case) if d.get("ok") else math.nan
+            row["err_paper_max_mm"] = scalar_error(v, pv, case) if d.get("ok") else math.nan
+            rows.append(row)
+    # Pareto front per scene over (wall time, error against the reference), reference excluded.
+    for case in cases:
+        rr = [r for r in rows if r["case"] == case and r["status"] == "ok" and not r["is_reference"]]
+        flags = pareto([(r["wall_s"], r["err_ref_max_mm"]) for r in rr])
+        for r, f in zip(rr, flags):
+            r["pareto"] = f
+    for r in rows:
+        r.setdefault("pareto", False)
+
+    fields = list(rows[0].keys()) if rows else []
+    with open(out / "accuracy.csv", "w", newline="") as f:
+        w = csv.DictWriter(f, fieldnames=fields)
+        w.writeheader()
+        for r in rows:
+            w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
+
+    figure(out, cases, rows)
+    markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick)
+    print(f"wrote {out / 'accuracy.csv'}, {out / 'accuracy.png'}, {out / 'accuracy.md'}")
+    return 0
+
+
+def figure(out, cases, rows) -> None:
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, len(cases), figsize=(6.5 * len(cases), 5), squeeze=False)
+    markers = {0: "o", 1: "s", 2: "^", 3: "D"}
+    floor = 1e-4  # an exact agreement is drawn at the floor of the log axis
+    for ax, case in zip(axes[0], cases):
+        rr = [r for r in rows if r["case"] == case and r["status"] == "ok" and not r["is_reference"]]
+        for r in rr:
+            e = max(r["err_ref_max_mm"], floor)
+            col = "tab:red" if r["mode"] == "N" else "tab:blue"
+            ax.loglog(r["wall_s"], e, markers[r["level"]], color=col, mfc="none" if not r["pareto"] else col,
+                      ms=8 if r["is_default"] else 6)
+            ax.annotate(r["label"], (r["wall_s"], e), fontsize=6, xytext=(3, 3), textcoords="offset points")
+        front = sorted((r for r in rr if r["pareto"]), key=lambda r: r["wall_s"])
+        if front:
+            ax.loglog([r["wall_s"] for r in front], [max(r["err_ref_max_mm"], floor) for r in front],
+                      "k--", lw=1, label="Pareto front (filled)")
+        for r in rr:
+            if r["is_default"]:
+                ax.loglog(r["wall_s"], max(r["err_ref_max_mm"], floor), "*", color="gold", ms=16, mec="k",
+                          label="default (L1 5 ms LI)", zorder=5)
+        ax.set_xlabel("wall time of the 500 ms run (s)")
+        ax.set_ylabel("max |error| vs reference over lengths (mm)")
+        ax.set_title(f"{case}: o L0, s L1, ^ L2, D L3; blue LI, red Newton")
+        ax.grid(True, which="both", alpha=0.3)
+        ax.legend(fontsize=7)
+    fig.tight_layout()
+    fig.savefig(out / "accuracy.png", dpi=120)
+    plt.close(fig)
+
+
+def markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick) -> None:
+    L = []
+    L.append(f"# Error against run time ({'quick subset' if quick else 'full sweep'})\n")
+    L.append("Generated by `scripts/report-accuracy" + (" --quick" if quick else "") + "`. Runs through the "
+             "FMU with fmpy, one child process per run; wall = the child's simulate_fmu time of the "
+             "500 ms run (instantiate to terminate), peak RSS = the child's own ru_maxrss (includes "
+             "the Python interpreter with fmpy and numpy). Error columns: value − reference (mm, "
+             "A in mm²); `max err` = largest |error| over Pu, Pl, W, H (and the jaw opening in "
+             "experiment 3). P = on the Pareto front of (wall, max err vs reference).\n")
+    for case in cases:
+        if case not in ref_used:
+            continue
+        ref = ref_used[case]
+        note = "" if ref == ref_combo else (f" (the intended reference {ref_combo.label} did not run; "
+                                             "the finest combination that did is used)")
+        L.append(f"\n## {case}: reference {ref.label}{note}\n")
+        L.append("| combination | wall s | RSS MB | Newton its | sub | max\\|J−1\\| | pen mm | "
+                 "Pu | Pl | W | H | A | jaw | max err vs ref | max err vs paper | P |")
+        L.append("|" + "---|" * 17)
+        rr = [r for r in rows if r["case"] == case]
+        rr.sort(key=lambda r: (r["wall_s"] if r["status"] == "ok" else math.inf))
+        for r in rr:
+            name = r["label"] + (" **(default)**" if r["is_default"] else "") + (" *(ref)*" if r["is_reference"] else "")
+            if r["status"] != "ok":
+                L.append(f"| {name} | failed: {r['status'][:80]} |" + " |" * 15)
+                continue
+            vals = " | ".join(f"{fmt(r[m])} ({fmt(r['err_ref_' + m], '+.2g')})" if m != "jaw_opening" or SCENES[case] == 3
+                              else "–" for m in ALL_METRICS)
+            L.append(f"| {name} | {fmt(r['wall_s'])} | {fmt(r['peak_rss_mb'], '.0f')} | {r['newton_iterations']} | "
+                     f"{r['substeps']} | {fmt(r['max_volume_change'])} | {fmt(r['max_penetration_mm'])} | {vals} | "
+                     f"{fmt(r['err_ref_max_mm'])} | {fmt(r['err_paper_max_mm'])} | {'P' if r['pareto'] else ''} |")
+    if conv_lines:
+        L.append("\n## Convergence: the two finest against the reference\n")
+        L.append("| scene | difference | per metric (mm, A mm²) |\n|---|---|---|")
+        L.extend(conv_lines)
+    # Which default sits on or near the front.
+    L.append("\n## Defaults and the front\n")
+    for case in cases:
+        rr = [r for r in rows if r["case"] == case and r["status"] == "ok" and not r["is_reference"]]
+        dflt = [r for r in rr if r["is_default"]]
+        front = sorted((r for r in rr if r["pareto"]), key=lambda r: r["wall_s"])
+        if not dflt or not front:
+            continue
+        d = dflt[0]
+        # Distance to the front: the smallest factor by which the default is slower than a front
+        # point that is at least as accurate (1 = on the front).
+        better = [f for f in front if f["err_ref_max_mm"] <= d["err_ref_max_mm"]]
+        factor = d["wall_s"] / min(f["wall_s"] for f in better) if better else 1.0
+        L.append(f"- {case}: default {d['label']} {fmt(d['wall_s'])} s, max err {fmt(d['err_ref_max_mm'])} mm — "
+                 + ("**on the front**" if d["pareto"] else f"off the front: a front point at least as accurate is "
+                    f"{factor:.2g}× faster") + "; front: " + ", ".join(
+                     f"{f['label']} ({fmt(f['wall_s'])} s, {fmt(f['err_ref_max_mm'])} mm)" for f in front))
+    if skipped:
+        L.append("\n## Not run (budget)\n")
+        L.append(", ".join(f"{c} {k.label}" for c, k in skipped))
+    (out / "accuracy.md").write_text("\n".join(L) + "\n")
+
+
+if __name__ == "__main__":
+    sys.exit(main())
