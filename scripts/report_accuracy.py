@@ -136,7 +136,12 @@ def child(spec: dict) -> None:
             "max_penetration_mm": max(h.get("diagnostics.maxPenetration", [math.nan])),  # mm
         }
     except Exception as e:  # a failed combination is a result, not a crash of the report
-        out = {"ok": False, "error": f"{type(e).__name__}: {e}"[:500]}
+        msg = f"{type(e).__name__}: {e}"
+        if "fmi2SetReal failed with status 3" in msg:
+            # fmpy's simulate_fmu does not stop on fmi2Discard; its next fmi2SetReal is then
+            # (correctly) refused in the stepFailed state. scripts/report-stability shows the reason.
+            msg = "fmi2Discard (a step was rejected; fmpy then called fmi2SetReal in stepFailed)"
+        out = {"ok": False, "error": msg[:500]}
     print("RESULT " + json.dumps(out), flush=True)
 
 

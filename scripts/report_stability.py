@@ -86,6 +86,12 @@ def cases(fmu_vars: dict) -> dict[str, dict]:
     C["openers=1+OO=1"] = {"params": {"scene.jaw": True},
                            "inputs": {**{s: _const(1.0) for s in lx.all_oo_inputs()},
                                       **{m: _const(1.0) for m in lx.JAW_OPENERS}}, "plan": [(0.005, 50)]}
+    # Large internal steps (the accuracy sweep's coarse end), communication step = internal step.
+    C["U3L2 step=50ms"] = {"params": {"solver.stepSize": 0.05}, "inputs": {s: _ramp(0.5) for s in U3L2},
+                           "plan": [(0.05, 10)], "note": "paper ramp, 10 steps of 50 ms"}
+    C["jaw16 step=25ms"] = {"params": {"solver.stepSize": 0.025, "scene.jaw": True},
+                            "inputs": {**{s: _ramp(0.5) for s in U3L2}, **{m: _ramp(0.2) for m in lx.JAW_OPENERS}},
+                            "plan": [(0.025, 20)], "note": "experiment 3 jaw16, 20 steps of 25 ms"}
     anat = sorted(n for n in fmu_vars if n.startswith("anatomy."))
     for n in anat:
         v = fmu_vars[n]
