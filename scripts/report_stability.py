@@ -93,6 +93,8 @@ def cases(fmu_vars: dict) -> dict[str, dict]:
                             "inputs": {**{s: _ramp(0.5) for s in U3L2}, **{m: _ramp(0.2) for m in lx.JAW_OPENERS}},
                             "plan": [(0.025, 20)], "note": "experiment 3 jaw16, 20 steps of 25 ms"}
     anat = sorted(n for n in fmu_vars if n.startswith("anatomy."))
+    C["anatomy=default (short ramp)"] = {**short, "params": {},
+                                         "note": "control for the anatomy cases: U3L2 0 -> 0.5 over 100 ms, held to 200 ms"}
     for n in anat:
         v = fmu_vars[n]
         for which, val in (("min", v.min), ("max", v.max)):
@@ -188,8 +190,10 @@ def child(spec: dict) -> dict:
         if res["outcome"] == "?":
             res["outcome"] = "OK"
         if violations:
-            res["outcome"] = "Error (bounds)"
-            res["detail"] = "; ".join(violations[:3]) + (f" (+{len(violations) - 3} more)" if len(violations) > 3 else "")
+            # A bound broken on an accepted state: the step was accepted, so it is a failure of the
+            # checks, whatever happened after (a later discard is reported too).
+            res["outcome"] += " — BOUNDS EXCEEDED on accepted states"
+            res["detail"] = (res["detail"] + "; " if res["detail"] else "") + "; ".join(violations[:3]) + (f" (+{len(violations) - 3} more)" if len(violations) > 3 else "")
         if len(snap) == 2:
             a, b = (snap[k] for k in sorted(snap))
             drift = max(abs(b[m] - a[m]) for m in a)
@@ -212,6 +216,7 @@ def main() -> int:
     ap.add_argument("--out", default=str(REPO / "target" / "stability"))
     ap.add_argument("--fmu", default=os.environ.get("LIPJAW_FMU", str(REPO / "target" / "fmu" / "LipJaw.fmu")))
     ap.add_argument("--timeout-s", type=float, default=600.0)
+    ap.add_argument("--update", action="store_true", help="keep the rows of OUT/stability.csv not rerun")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
@@ -229,6 +234,15 @@ def main() -> int:
     allc = cases(fmu.vars)
     names = [n for n in a.cases.split(",") if n] or list(allc)
     rows = []
+    previous = {}
+    if a.update and (out / "stability.csv").exists():
+        with open(out / "stability.csv", newline="") as f:
+            for r in csv.DictReader(f):
+                for k in ("substeps", "newton_iterations", "internal_steps"):
+                    r[k] = int(r[k]) if r.get(k) not in (None, "") else "–"
+                for k in ("max_volume_change", "max_penetration_mm", "wall_s", "t_end", "drift_mm"):
+                    r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
+                previous[r["case"]] = r
     for name in names:
         c = allc[name]
         spec = {"fmu_dir": str(fmu_dir), "level": a.level, "case": c}
@@ -252,6 +266,9 @@ def main() -> int:
               f"its {r.get('newton_iterations', '')} sub {r.get('substeps', '')} "
               f"|J-1| {r.get('max_volume_change', math.nan):.3g} pen {r.get('max_penetration_mm', math.nan):.3g} "
               f"{r.get('detail', '')[:100]}", flush=True)
+    if previous:  # keep the earlier rows of cases not rerun, in the cases' order
+        fresh = {r["case"]: r for r in rows}
+        rows = [fresh.get(n) or previous[n] for n in allc if n in fresh or n in previous]
     fields = ["case", "outcome", "substeps", "newton_iterations", "internal_steps", "max_volume_change",
               "max_penetration_mm", "wall_s", "t_end", "drift_mm", "detail", "note", "params"]
     with open(out / "stability.csv", "w", newline="") as f:
