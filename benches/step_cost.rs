@@ -4,9 +4,10 @@
 //! builds short. Run with `cargo bench --bench step_cost` (add `-- --quick` for fewer steps and a
 //! single whole run).
 //!
-//! 1. Per mesh level 0–2: the experiment-2 `U3L2` scene (OO upper ring 3 + lower ring 2, all layers,
-//!    held at activation 0.5), first `WARMUP` communication steps of 5 ms to leave the rest state,
-//!    then `n` timed steps of 5 ms. Per step: the median wall time, and the stage split from the
+//! 1. Per mesh level 0–2: the experiment-2 `U3L2` scene (OO upper ring 3 + lower ring 2, all layers)
+//!    on the paper's ramp (0 → 0.5 over 400 ms; a step input from rest to 0.5 inverts an element),
+//!    inputs set at every communication point as the runner does: first `WARMUP` communication steps
+//!    of 5 ms to leave the rest state, then `n` timed steps of 5 ms. Per step: the median wall time, and the stage split from the
 //!    differences of [`StageCounters`] (assemble, factorise, solve, contact, metrics; "other" is the
 //!    remainder: Newton bookkeeping, state copies, checks) as means per step.
 //! 2. The whole default experiment-2 `U3L2` run (level 1, 500 ms, paper ramp) through
@@ -14,8 +15,8 @@
 //! 3. Growth: least squares of ln(cost per step) against ln(DOFs) over the levels, cost ∝ DOFs^p.
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
-use lipjaw::runner::{COMMUNICATION_STEP, run_case};
-use lipjaw::scene::{self, upper_lower_all_layers};
+use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs, run_case};
+use lipjaw::scene::{self, Case};
 use lipjaw::simulation::{Simulation, StageCounters};
 use std::time::Instant;
 
@@ -63,7 +64,16 @@ fn diff(a: &StageCounters, b: &StageCounters) -> [f64; 5] {
     ]
 }
 
+fn u3l2() -> Case {
+    scene::experiment(2)
+        .expect("experiment 2")
+        .into_iter()
+        .find(|c| c.name == "U3L2")
+        .expect("U3L2")
+}
+
 fn bench_level(level: MeshLevel, n: usize) -> LevelRow {
+    let case = u3l2();
     let t0 = Instant::now();
     let mut sim = Simulation::new(SimulationConfig {
         level,
@@ -71,17 +81,16 @@ fn bench_level(level: MeshLevel, n: usize) -> LevelRow {
     })
     .expect("default configuration builds");
     let build_s = t0.elapsed().as_secs_f64();
-    for s in upper_lower_all_layers(3, 2) {
-        sim.set_oo_activation(s, 0.5);
-    }
-    for _ in 0..WARMUP {
+    for k in 0..WARMUP {
+        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
         sim.advance(COMMUNICATION_STEP).expect("warm-up step");
         sim.metrics();
     }
     let c0 = sim.counters();
     let mut walls = Vec::with_capacity(n);
     let mut newton = 0usize;
-    for _ in 0..n {
+    for k in WARMUP..WARMUP + n {
+        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
         let t = Instant::now();
         let st = sim.advance(COMMUNICATION_STEP).expect("timed step");
         // Metrics at every communication point, as the runner and the FMU do.
@@ -107,8 +116,12 @@ fn bench_level(level: MeshLevel, n: usize) -> LevelRow {
 fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let steps = if quick { [6, 4, 2] } else { [20, 10, 5] };
-    println!("step_cost: U3L2 at a = 0.5, 5 ms communication steps, default solver settings");
-    println!("(std::time medians; no criterion/divan; stages are means per step from StageCounters)\n");
+    println!(
+        "step_cost: U3L2 on the paper ramp, 5 ms communication steps, default solver settings"
+    );
+    println!(
+        "(std::time medians; no criterion/divan; stages are means per step from StageCounters)\n"
+    );
     let mut rows = Vec::new();
     for (lvl, &n) in MeshLevel::ALL[..3].iter().zip(&steps) {
         let r = bench_level(*lvl, n);
@@ -155,17 +168,18 @@ fn main() {
     let y: Vec<f64> = rows.iter().map(|r| r.step_median_s.ln()).collect();
     let (p, _) = fit(&x, &y);
     println!("\ncost per step ∝ DOFs^p, log-log least squares over levels 0-2: p = {p:.2}");
-    for (name, k) in [("assemble", 0), ("factorise", 1), ("solve", 2), ("contact", 3)] {
+    for (name, k) in [
+        ("assemble", 0),
+        ("factorise", 1),
+        ("solve", 2),
+        ("contact", 3),
+    ] {
         let ys: Vec<f64> = rows.iter().map(|r| r.stages[k].max(1e-9).ln()).collect();
         println!("  {name:>9}: p = {:.2}", fit(&x, &ys).0);
     }
 
     // Whole default run: experiment 2, U3L2, level 1, 500 ms.
-    let case = scene::experiment(2)
-        .expect("experiment 2")
-        .into_iter()
-        .find(|c| c.name == "U3L2")
-        .expect("U3L2");
+    let case = u3l2();
     let reps = if quick { 1 } else { 3 };
     let mut walls: Vec<f64> = (0..reps)
         .map(|_| {
