@@ -239,6 +239,8 @@ def main() -> int:
         for line in log_path.read_text().splitlines():
             d = json.loads(line)
             done[(d["case"], Combo(**d["combo"]))] = d
+    # Runs reused from the log (e.g. of --quick) count too, also when not in this grid.
+    combos = sorted(set(combos) | {k for (case, k) in done if case in cases}, key=Combo.fineness)
     # Cheapest first, so that a budget cuts the expensive refinements, never the sweep.
     order = sorted(combos, key=lambda c: (c.level, -c.step_ms, c.mode == "N", -c.tol))
     t_start = time.perf_counter()
@@ -277,7 +279,15 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> i
         refv = done[(case, ref)]["final"]
         pcase = next(c for c in lx.experiment(SCENES[case]) if c.name == case)
         pv = lx.paper_values(paper, pcase)
-        for n in neighbours:
+        near = [n for n in neighbours if n in ok and n != ref]
+        if ref != ref_combo or not near:
+            # The intended neighbours refine the intended reference; against a fallback reference
+            # use the two finest runs that differ from it in one factor (level, step or solver).
+            def one_off(c):
+                return sum([c.level != ref.level, c.step_ms != ref.step_ms,
+                            (c.mode, c.tol if c.mode == "N" else 0) != (ref.mode, ref.tol if ref.mode == "N" else 0)]) == 1
+            near = sorted((c for c in ok if c != ref and one_off(c)), key=Combo.fineness)[-2:]
+        for n in near:
             if n in ok and n != ref:
                 v = done[(case, n)]["final"]
                 diffs = ", ".join(f"{m} {v[m] - refv[m]:+.3g}" for m in ALL_METRICS if m in v and m in refv)
@@ -286,6 +296,12 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> i
             d = done.get((case, c))
             if d is None:
                 continue
+            d = dict(d)
+            for k in ("newton_iterations", "substeps", "internal_steps"):
+                if isinstance(d.get(k), float):
+                    d[k] = int(d[k])
+            if "fmi2SetReal failed with status 3" in d.get("error", ""):  # logs of older versions
+                d["error"] = "fmi2Discard (a step was rejected; fmpy then called fmi2SetReal in stepFailed)"
             row = {"case": case, "level": c.level, "step_ms": c.step_ms, "mode": c.mode,
                    "tolerance": c.tol if c.mode == "N" else "", "label": c.label,
                    "status": "ok" if d.get("ok") else d.get("error", "failed"),
@@ -395,6 +411,10 @@ def markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick) 
                      f"{fmt(r['err_ref_max_mm'])} | {fmt(r['err_paper_max_mm'])} | {'P' if r['pareto'] else ''} |")
     if conv_lines:
         L.append("\n## Convergence: the two finest against the reference\n")
+        if any(r != ref_combo for r in ref_used.values()):
+            L.append(f"**Not a convergence proof**: the intended reference {ref_combo.label} did not run, so "
+                     "the errors below are against a coarser reference and a finer mesh may differ by more "
+                     "than these differences (compare a level 2-3 run before trusting them).\n")
         L.append("| scene | difference | per metric (mm, A mm²) |\n|---|---|---|")
         L.extend(conv_lines)
     # Which default sits on or near the front.
