@@ -278,11 +278,10 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
         .collect();
 
     let mut contributors: Vec<Box<dyn ForceContributor>> = Vec::new();
-    // 1e9 N/m³: with 1e8 the lips and teeth penetrated up to 0.12 mm during the ramp (U3L3).
-    let cp = ContactParams {
-        penalty: 1e9,
-        ..ContactParams::default()
-    };
+    // The default penalty (1e8 N/m³). Ten times stiffer did not reduce the lip–lip overlap of
+    // U3L3 (0.11 mm, a shear effect of the node pairs, not penalty-limited) and made the moving
+    // lower-teeth contact of experiment 3 fail (jaw21: element inverted).
+    let cp = ContactParams::default();
     if scene.lip_teeth_contact {
         let slaves = face.deep_free_nodes.clone();
         let areas: Vec<f64> = slaves.iter().map(|&n| face.node_area[n]).collect();
