@@ -111,6 +111,28 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
 ];
 
 impl AnatomyParams {
+    /// The parameter an [`ANATOMY_RANGES`] name (the FMU's `anatomy.<name>`) refers to.
+    pub fn field_mut(&mut self, name: &str) -> Option<&mut f64> {
+        Some(match name {
+            "mouthWidth" => &mut self.mouth_width_mm,
+            "restLipGap" => &mut self.rest_lip_gap_mm,
+            "upperLipHeight" => &mut self.upper_lip_height_mm,
+            "lowerLipHeight" => &mut self.lower_lip_height_mm,
+            "upperLipThickness" => &mut self.upper_lip_thickness_mm,
+            "lowerLipThickness" => &mut self.lower_lip_thickness_mm,
+            "tissueThickness" => &mut self.tissue_thickness_mm,
+            "archRadius" => &mut self.arch_radius_mm,
+            "upperIncisorEdge" => &mut self.upper_incisor_edge_mm,
+            "overbite" => &mut self.overbite_mm,
+            "overjet" => &mut self.overjet_mm,
+            "ooRingWidth" => &mut self.oo_ring_width_mm,
+            "faceHalfWidth" => &mut self.face_half_width_mm,
+            "faceTop" => &mut self.face_top_mm,
+            "faceBottom" => &mut self.face_bottom_mm,
+            _ => return None,
+        })
+    }
+
     /// Checks every parameter against [`ANATOMY_RANGES`] and the combinations that would give a
     /// broken mesh; the error names the first offending parameter.
     pub fn validate(&self) -> Result<(), AnatomyError> {

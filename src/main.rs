@@ -117,25 +117,8 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
 }
 
 fn set_anatomy(a: &mut lipjaw::anatomy::AnatomyParams, name: &str, v: f64) -> Result<(), String> {
-    let field = match name {
-        "mouthWidth" => &mut a.mouth_width_mm,
-        "restLipGap" => &mut a.rest_lip_gap_mm,
-        "upperLipHeight" => &mut a.upper_lip_height_mm,
-        "lowerLipHeight" => &mut a.lower_lip_height_mm,
-        "upperLipThickness" => &mut a.upper_lip_thickness_mm,
-        "lowerLipThickness" => &mut a.lower_lip_thickness_mm,
-        "tissueThickness" => &mut a.tissue_thickness_mm,
-        "archRadius" => &mut a.arch_radius_mm,
-        "upperIncisorEdge" => &mut a.upper_incisor_edge_mm,
-        "overbite" => &mut a.overbite_mm,
-        "overjet" => &mut a.overjet_mm,
-        "ooRingWidth" => &mut a.oo_ring_width_mm,
-        "faceHalfWidth" => &mut a.face_half_width_mm,
-        "faceTop" => &mut a.face_top_mm,
-        "faceBottom" => &mut a.face_bottom_mm,
-        _ => return Err(format!("unknown anatomy parameter {name:?}")),
-    };
-    *field = v;
+    *a.field_mut(name)
+        .ok_or_else(|| format!("unknown anatomy parameter {name:?}"))? = v;
     Ok(())
 }
 

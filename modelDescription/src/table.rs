@@ -452,29 +452,13 @@ impl Parameter {
     }
 }
 
-/// The field of [`AnatomyParams`] an [`ANATOMY_RANGES`] name refers to. The library gives only
-/// getters; a test checks that this setter and every getter agree.
+/// The field of [`AnatomyParams`] an [`ANATOMY_RANGES`] name refers to (the library's
+/// `field_mut`); a test checks that this setter and every getter agree.
 fn anatomy_field<'a>(a: &'a mut AnatomyParams, name: &str) -> &'a mut f64 {
-    match name {
-        "mouthWidth" => &mut a.mouth_width_mm,
-        "restLipGap" => &mut a.rest_lip_gap_mm,
-        "upperLipHeight" => &mut a.upper_lip_height_mm,
-        "lowerLipHeight" => &mut a.lower_lip_height_mm,
-        "upperLipThickness" => &mut a.upper_lip_thickness_mm,
-        "lowerLipThickness" => &mut a.lower_lip_thickness_mm,
-        "tissueThickness" => &mut a.tissue_thickness_mm,
-        "archRadius" => &mut a.arch_radius_mm,
-        "upperIncisorEdge" => &mut a.upper_incisor_edge_mm,
-        "overbite" => &mut a.overbite_mm,
-        "overjet" => &mut a.overjet_mm,
-        "ooRingWidth" => &mut a.oo_ring_width_mm,
-        "faceHalfWidth" => &mut a.face_half_width_mm,
-        "faceTop" => &mut a.face_top_mm,
-        "faceBottom" => &mut a.face_bottom_mm,
-        // A new library parameter without an FMU mapping must fail loudly in the table tests,
-        // not silently write nowhere.
-        other => panic!("anatomy parameter {other} has no FMU mapping"),
-    }
+    // A new library parameter without a setter must fail loudly in the table tests, not
+    // silently write nowhere.
+    a.field_mut(name)
+        .unwrap_or_else(|| panic!("anatomy parameter {name} has no setter"))
 }
 
 fn anatomy_description(name: &str) -> &'static str {
