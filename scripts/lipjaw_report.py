@@ -273,6 +273,61 @@ def write_report(runs: list, paper: dict, out: pathlib.Path, fmu: str, wall_tota
         json.dump([r.to_json() for r in runs], f)
 
 
+def outline_figures(cases: list, out: pathlib.Path, level, jobs: int) -> list[str]:
+    """Frontal and lateral lip outlines at rest and at 500 ms for every case, from the library
+    runner (`lipjaw outline`, the same code path as the FMU, whose results the suite checks to be
+    identical). Returns notes."""
+    import concurrent.futures as cf
+    import subprocess
+
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    cli = os.environ.get("LIPJAW_CLI", str(lx.REPO / "target/release/lipjaw"))
+    if not os.path.exists(cli):
+        return [f"no lipjaw CLI at {cli}: real lip outlines were not drawn"]
+
+    def one(case):
+        cmd = [cli, "outline", "--experiment", str(case.experiment), "--case", case.name]
+        if level is not None:
+            cmd += ["--level", str(level)]
+        p = subprocess.run(cmd, capture_output=True, text=True)
+        return case, (json.loads(p.stdout) if p.returncode == 0 else p.stderr.strip())
+
+    notes = []
+    with cf.ThreadPoolExecutor(max_workers=max(1, jobs)) as ex:
+        for case, d in ex.map(one, cases):
+            if isinstance(d, str):
+                notes.append(f"outline of {case.name} failed: {d}")
+                continue
+            fig, (axf, axl) = plt.subplots(1, 2, figsize=(9, 3.6), gridspec_kw={"width_ratios": [2, 1]})
+            for snap, col, lab in [(d["rest"], "0.55", "rest"), (d["end"], "tab:blue", "500 ms")]:
+                fr = snap["frontal_x_upper_lower"]
+                xs = [c[0] for c in fr]
+                axf.plot(xs, [c[1] for c in fr], "-", color=col, label=f"upper lip margin, {lab}")
+                axf.plot(xs, [c[2] for c in fr], "--", color=col, label=f"lower lip margin, {lab}")
+                pr = snap["profile_z_y"]
+                axl.plot([p[0] for p in pr], [p[1] for p in pr], "o-", ms=2, color=col, label=lab)
+            axf.set_aspect("equal")
+            axf.set_xlim(-32, 32)
+            axf.set_ylim(-12, 12)
+            axf.set_xlabel("x (mm, lateral)")
+            axf.set_ylabel("y (mm)")
+            axf.set_title("frontal: lip margins in projection", fontsize=8)
+            axf.legend(fontsize=6, loc="lower center", ncol=2)
+            axl.set_aspect("equal")
+            axl.set_xlabel("z (mm, anterior)")
+            axl.set_title("lateral: midsagittal skin profile", fontsize=8)
+            axl.legend(fontsize=6)
+            fig.suptitle(f"Experiment {case.experiment}, {case.name}", fontsize=9)
+            fig.tight_layout()
+            fig.savefig(out / f"outline_exp{case.experiment}_{case.name}.png", dpi=110)
+            plt.close(fig)
+    return notes
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawTextHelpFormatter)
     ap.add_argument("--fmu", default=os.environ.get("LIPJAW_FMU", str(lx.REPO / "target/fmu/LipJaw.fmu")))
@@ -301,6 +356,8 @@ def main(argv=None) -> int:
     wall = time.perf_counter() - t0
     out = pathlib.Path(a.out)
     write_report(runs, paper, out, str(fmu), wall)
+    for note in outline_figures(cases, out / "figures", a.level, a.jobs):
+        print("note:", note)
     for n in sorted({c.experiment for c in cases}):
         print(text_table(n, runs, paper))
     print(f"wrote {out}/report.md, table*.csv, figures/ ({len(runs)} runs, {wall:.1f} s)")

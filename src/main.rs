@@ -13,6 +13,7 @@ const USAGE: &str = "usage:
                    [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
+  lipjaw outline --experiment N --case NAME [--level L]
   lipjaw mesh [--level L]
   lipjaw bench-cube --case P|M --n 4|8 [--json]";
 
@@ -324,6 +325,70 @@ fn run(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+/// The lip outlines of one case at rest and at the end, as JSON: the frontal outline of the lip
+/// margins (per margin column, the lowest point of the upper lip and the highest of the lower lip
+/// in the frontal projection) and the midsagittal skin profile (z, y), in mm. Same runner as the
+/// FMU, so the outlines belong to the FMU's results.
+fn outline(args: &[String]) -> Result<(), String> {
+    use lipjaw::runner::apply_inputs;
+    use lipjaw::simulation::Simulation;
+    let n: u32 = flag(args, "--experiment")
+        .and_then(|s| s.parse().ok())
+        .ok_or("--experiment N is required")?;
+    let name = flag(args, "--case").ok_or("--case NAME is required")?;
+    let case = experiment(n)
+        .ok_or_else(|| format!("no experiment {n}"))?
+        .into_iter()
+        .find(|c| c.name == name)
+        .ok_or_else(|| format!("no case {name} in experiment {n}"))?;
+    let mut cfg = SimulationConfig {
+        level: level_of(args)?,
+        scene: case.scene,
+        ..Default::default()
+    };
+    solver_flags(args, &mut cfg)?;
+    let mut sim = Simulation::new(cfg).map_err(|e| e.to_string())?;
+    let snapshot = |sim: &Simulation| -> serde_json::Value {
+        let f = sim.face();
+        let x = sim.positions();
+        let mut cols: std::collections::BTreeMap<i64, (f64, f64, f64)> = Default::default();
+        for (&u, &l) in f.upper_margin_nodes.iter().zip(&f.lower_margin_nodes) {
+            // Margin columns share their angle about the arch axis through every depth.
+            let r = f.teeth.arch_radius;
+            let p = f.mesh.nodes[u];
+            let key = (p.x.atan2(p.z + r) * 1e6).round() as i64;
+            let e = cols
+                .entry(key)
+                .or_insert((0.0, f64::INFINITY, f64::NEG_INFINITY));
+            e.0 = if e.1.is_finite() {
+                e.0
+            } else {
+                0.5 * (x[u].x + x[l].x) * 1e3
+            };
+            e.1 = e.1.min(x[u].y * 1e3);
+            e.2 = e.2.max(x[l].y * 1e3);
+        }
+        let frontal: Vec<[f64; 3]> = cols.values().map(|&(a, b, c)| [a, b, c]).collect();
+        let profile: Vec<[f64; 2]> = f
+            .midline_skin
+            .iter()
+            .map(|&i| [x[i].z * 1e3, x[i].y * 1e3])
+            .collect();
+        serde_json::json!({ "frontal_x_upper_lower": frontal, "profile_z_y": profile })
+    };
+    let rest = snapshot(&sim);
+    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
+    for k in 0..steps {
+        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
+        sim.advance(COMMUNICATION_STEP).map_err(|e| e.to_string())?;
+    }
+    println!(
+        "{}",
+        serde_json::json!({ "case": name, "rest": rest, "end": snapshot(&sim) })
+    );
+    Ok(())
+}
+
 fn mesh(args: &[String]) -> Result<(), String> {
     let levels = match flag(args, "--level") {
         Some(_) => vec![level_of(args)?],
@@ -347,6 +412,7 @@ fn main() -> ExitCode {
         Some("reproduce") => reproduce(&args[2..]),
         Some("mesh") => mesh(&args[2..]),
         Some("run") => run(&args[2..]),
+        Some("outline") => outline(&args[2..]),
         Some("calibrate-jaw") => calibrate_jaw(&args[2..]),
         Some("bench-cube") => {
             return match lipjaw::fem::bench_cube::cli(&args[2..]) {

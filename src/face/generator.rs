@@ -109,6 +109,8 @@ pub struct FaceModel {
     pub jaw_frame_nodes: [usize; 2],
     /// Deep face nodes that are free and slide on the teeth.
     pub deep_free_nodes: Vec<usize>,
+    /// Skin nodes on the midsagittal plane, top to bottom (the lateral lip profile).
+    pub midline_skin: Vec<usize>,
     /// Upper-lip margin nodes (the upper side of the opening, all depths).
     pub upper_margin_nodes: Vec<usize>,
     /// Lower-lip margin nodes.
@@ -385,6 +387,11 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
     let deep_free_nodes: Vec<usize> = (0..face_nodes)
         .filter(|&n| param[n].2 == 0.0 && node_role[n] == NodeRole::Free)
         .collect();
+    // The midsagittal skin profile, top to bottom (upper copy of the slit node first).
+    let mut midline_skin: Vec<usize> = (0..face_nodes)
+        .filter(|&n| param[n].2 == 1.0 && param[n].0.abs() < 1e-9)
+        .collect();
+    midline_skin.sort_by(|&a, &b| nodes[b].y.total_cmp(&nodes[a].y));
 
     // Margins: the slit rows, upper and lower copies.
     let mut upper_margin_nodes = Vec::new();
@@ -532,6 +539,7 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
         teeth,
         jaw_frame_nodes,
         deep_free_nodes,
+        midline_skin,
         upper_margin_nodes,
         lower_margin_nodes,
         upper_margin,
