@@ -385,14 +385,19 @@ def _worker_fmu(fmu) -> str:
 def run_sweep_case(fmu, case: SweepCase) -> dict:
     """Runs one case; never raises for a model failure: returns a row (without factors).
 
-    A failed FMI call (fmpy's ``FMICallException``) is ``discard`` when the FMU answered
-    fmi2Discard (the model's way of saying it could not solve this case), else ``error``.
+    The FMU reports a step it could not take as fmi2Discard with a log message; fmpy logs it
+    (to stdout) and raises at the next call. The FMU log of the case is captured, so that such a
+    case is recorded as ``discard`` with the FMU's own message (e.g. which element inverted)
+    rather than as fmpy's follow-up error; any other exception is ``error``.
     """
+    import contextlib
+
     if os.environ.get(CRASH_HOOK_ENV) == case.case_id:
         os._exit(70)  # test hook: this worker process is lost mid-case
     worker = f"{os.uname().nodename}:{os.getpid()}"
     t0 = time.perf_counter()
     row = {"case_id": case.case_id, "worker": worker, "reason": ""}
+    log = io.StringIO()
     try:
         lcase = lx.Case(
             experiment=0,
@@ -403,15 +408,22 @@ def run_sweep_case(fmu, case: SweepCase) -> dict:
             dynamic_jaw=bool(case.start_values.get(lx.SCENE_JAW_PARAM, False)),
             duration=case.duration,
         )
-        run = lx.run_case(_worker_fmu(fmu), lcase, None, extra_start=dict(case.start_values),
-                          comm_step=case.comm_step)
+        with contextlib.redirect_stdout(log):
+            run = lx.run_case(_worker_fmu(fmu), lcase, None, extra_start=dict(case.start_values),
+                              comm_step=case.comm_step)
         for o in case.outputs:
             row[o] = run.outputs_final[o]
         row["status"] = "ok"
     except Exception as e:  # noqa: BLE001 - every failure becomes a row, the sweep goes on
+        lines = [ln.strip() for ln in log.getvalue().splitlines() if ln.strip()]
+        discards = [ln for ln in lines if ln.startswith("[DISCARD]")]
         status = getattr(e, "status", None)
-        row["status"] = "discard" if status == 2 else "error"
-        row["reason"] = f"{type(e).__name__}: {e}"
+        if discards or status == 2:
+            row["status"] = "discard"
+            row["reason"] = discards[0] if discards else f"{type(e).__name__}: {e}"
+        else:
+            row["status"] = "error"
+            row["reason"] = f"{type(e).__name__}: {e}" + (f" | {lines[-1]}" if lines else "")
     row["wall_s"] = time.perf_counter() - t0
     return row
 
@@ -499,6 +511,17 @@ class Progress:
         self.stream.flush()
 
 
+def scheduler_config(allowed_failures: int = 1) -> dict:
+    """Dask settings of a sweep's scheduler (set them before the scheduler starts).
+
+    One task per single-threaded worker at a time (worker-saturation 1): a dying worker then
+    takes only its own case down, and ``allowed_failures`` worker deaths later that case is
+    recorded as lost instead of being retried forever.
+    """
+    return {"distributed.scheduler.allowed-failures": allowed_failures,
+            "distributed.scheduler.worker-saturation": 1.0}
+
+
 def run_sweep(sweep: Sweep, fmu: os.PathLike, out: os.PathLike, scheduler: str | None = None,
               workers: int | None = None, retry_failed: bool = False, allowed_failures: int = 1,
               progress: bool = True, client=None) -> dict:
@@ -534,12 +557,8 @@ def run_sweep(sweep: Sweep, fmu: os.PathLike, out: os.PathLike, scheduler: str |
         f.close()
         return summary
     own_cluster = None
-    # One task per single-threaded worker at a time (worker-saturation 1): a dying worker then
-    # takes only its own case down, and allowed-failures decides when that case counts as lost.
-    cfg = {"distributed.scheduler.allowed-failures": allowed_failures,
-           "distributed.scheduler.worker-saturation": 1.0}
     try:
-        with dask.config.set(cfg):
+        with dask.config.set(scheduler_config(allowed_failures)):
             if client is None:
                 if scheduler:
                     client = Client(scheduler)
