@@ -108,8 +108,8 @@ def test_lost_worker_loses_no_finished_row(client, fmu_file, tmp_path):
         if cid != CRASH_ID:
             assert r["status"] == "ok" and all(r[o] != "" for o in OUTPUTS), r
             float(r["wall_s"])
-    # The cluster recovered: the nanny restarted the dead workers.
-    assert len(client.scheduler_info()["workers"]) == 2
+    # The cluster recovers: the nanny restarts the dead workers (asynchronously).
+    client.wait_for_workers(2, timeout=30)
     # Resume (without --retry-failed) keeps the lost row and runs nothing.
     assert ls.run_sweep(sweep, fmu_file, out, client=client, progress=False)["ran"] == 0
 
