@@ -418,7 +418,10 @@ def run_sweep_case(fmu, case: SweepCase) -> dict:
         lines = [ln.strip() for ln in log.getvalue().splitlines() if ln.strip()]
         discards = [ln for ln in lines if ln.startswith("[DISCARD]")]
         status = getattr(e, "status", None)
-        if discards or status == 2:
+        # fmpy keeps stepping after an fmi2Discard and its next fmi2SetReal is refused (the FMU
+        # is then in "step failed"): that refusal means the previous step was discarded.
+        refused_after_discard = "fmi2SetReal failed with status 3" in str(e)
+        if discards or status == 2 or refused_after_discard:
             row["status"] = "discard"
             row["reason"] = discards[0] if discards else f"{type(e).__name__}: {e}"
         else:

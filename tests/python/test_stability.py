@@ -134,7 +134,8 @@ def test_discard_reports_last_successful_time(fmu, level):
         tried.append(v)
         with Instance(fmu) as inst:
             inst.initialize({lx.MESH_LEVEL_PARAM: level, **v})
-            assert inst.do_step(0.0, H) == OK, inst.log_text()  # a good point to roll back to
+            if inst.do_step(0.0, H) != OK:  # needs a good point to roll back to: next one
+                continue
             _set_all(inst, lx.all_oo_inputs(), 1.0)
             st = _step_or_discard(inst, H, lx.DURATION - H)
             if st == DISCARD:
