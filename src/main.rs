@@ -254,10 +254,9 @@ fn calibrate_jaw(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
-/// Runs one case; optionally writes the face at rest and every 50 ms as `.vtu` for ParaView.
-fn run(args: &[String]) -> Result<(), String> {
-    use lipjaw::runner::apply_inputs;
-    use lipjaw::simulation::Simulation;
+/// The case named by `--experiment N --case NAME` and its configuration (level, solver and
+/// anatomy flags applied).
+fn one_case(args: &[String]) -> Result<(lipjaw::scene::Case, SimulationConfig), String> {
     let n: u32 = flag(args, "--experiment")
         .and_then(|s| s.parse().ok())
         .ok_or("--experiment N is required")?;
@@ -273,6 +272,15 @@ fn run(args: &[String]) -> Result<(), String> {
         ..Default::default()
     };
     solver_flags(args, &mut cfg)?;
+    Ok((case, cfg))
+}
+
+/// Runs one case; optionally writes the face at rest and every 50 ms as `.vtu` for ParaView.
+fn run(args: &[String]) -> Result<(), String> {
+    use lipjaw::runner::apply_inputs;
+    use lipjaw::simulation::Simulation;
+    let (case, cfg) = one_case(args)?;
+    let name = case.name.as_str();
     let vtu = flag(args, "--vtu").map(std::path::PathBuf::from);
     if let Some(d) = &vtu {
         std::fs::create_dir_all(d).map_err(|e| format!("{}: {e}", d.display()))?;
@@ -332,21 +340,8 @@ fn run(args: &[String]) -> Result<(), String> {
 fn outline(args: &[String]) -> Result<(), String> {
     use lipjaw::runner::apply_inputs;
     use lipjaw::simulation::Simulation;
-    let n: u32 = flag(args, "--experiment")
-        .and_then(|s| s.parse().ok())
-        .ok_or("--experiment N is required")?;
-    let name = flag(args, "--case").ok_or("--case NAME is required")?;
-    let case = experiment(n)
-        .ok_or_else(|| format!("no experiment {n}"))?
-        .into_iter()
-        .find(|c| c.name == name)
-        .ok_or_else(|| format!("no case {name} in experiment {n}"))?;
-    let mut cfg = SimulationConfig {
-        level: level_of(args)?,
-        scene: case.scene,
-        ..Default::default()
-    };
-    solver_flags(args, &mut cfg)?;
+    let (case, cfg) = one_case(args)?;
+    let name = case.name.as_str();
     let mut sim = Simulation::new(cfg).map_err(|e| e.to_string())?;
     let snapshot = |sim: &Simulation| -> serde_json::Value {
         let f = sim.face();
