@@ -453,8 +453,8 @@ mod tests {
         Vec3::new(v.x, c * v.y - s * v.z, s * v.y + c * v.z)
     }
 
-    #[test]
-    fn moving_frame_maps_body_points_back_to_rest() {
+    /// A lower-teeth contact with one slave (node 0) and frame nodes 1, 2 at rest `a0`, `b0`.
+    fn moving_teeth() -> (TeethContact, Vec3, Vec3) {
         let profile = TeethProfile {
             arch_radius: 0.045,
             overjet: 0.005,
@@ -463,18 +463,25 @@ mod tests {
         };
         let a0 = Vec3::new(0.0, 0.0019, -0.005);
         let b0 = a0 + Vec3::new(0.0, 0.0, -0.04);
+        let all = TeethRange {
+            y_min: f64::NEG_INFINITY,
+            y_max: f64::INFINITY,
+        };
         let c = TeethContact::new(
             "t",
             vec![0],
             &[1e-5],
             profile,
-            TeethRange {
-                y_min: f64::NEG_INFINITY,
-                y_max: f64::INFINITY,
-            },
+            all,
             Some(([1, 2], [a0, b0])),
             ContactParams::default(),
         );
+        (c, a0, b0)
+    }
+
+    #[test]
+    fn moving_frame_maps_body_points_back_to_rest() {
+        let (c, a0, b0) = moving_teeth();
         let pivot = Vec3::new(0.0, 0.04, -0.09);
         let shift = Vec3::new(0.0, -0.003, 0.004);
         let pose = |p: Vec3, th: f64| pivot + rot_x(th, p - pivot) + shift;
@@ -492,26 +499,7 @@ mod tests {
 
     #[test]
     fn moving_frame_gradient_matches_finite_differences() {
-        let profile = TeethProfile {
-            arch_radius: 0.045,
-            overjet: 0.005,
-            edge: -0.0015,
-            transition: 0.003,
-        };
-        let a0 = Vec3::new(0.0, 0.0019, -0.005);
-        let b0 = a0 + Vec3::new(0.0, 0.0, -0.04);
-        let c = TeethContact::new(
-            "t",
-            vec![0],
-            &[1e-5],
-            profile,
-            TeethRange {
-                y_min: f64::NEG_INFINITY,
-                y_max: f64::INFINITY,
-            },
-            Some(([1, 2], [a0, b0])),
-            ContactParams::default(),
-        );
+        let (c, a0, b0) = moving_teeth();
         let base = [
             Vec3::new(0.004, -0.006, -0.0052),
             a0 + Vec3::new(0.0, -0.001, 0.0005),
