@@ -40,6 +40,15 @@ pub struct AnatomyParams {
     pub face_top_mm: f64,
     /// Depth of the patch below the lip opening (to the rim under the chin).
     pub face_bottom_mm: f64,
+    /// Width of the rest lip opening along the arch, centred on the midline: the lips are apart
+    /// (a lens of height `rest_lip_gap_mm` at the midline) only over this width and touch from
+    /// its ends out to the mouth corners, as real lips at rest do. At most `mouth_width_mm`;
+    /// equal to it (the default), the lens spans the whole mouth.
+    pub rest_opening_width_mm: f64,
+    /// Depth below the lip opening from which the deep surface of the lower face is attached to
+    /// the mandible (the chin); above it the lower lip and the mentalis region are loose tissue
+    /// that slides on the lower incisors and gums. The default equals `lower_lip_height_mm`.
+    pub mandible_attachment_depth_mm: f64,
 }
 
 impl Default for AnatomyParams {
@@ -60,6 +69,8 @@ impl Default for AnatomyParams {
             face_half_width_mm: 65.0,
             face_top_mm: 25.0,
             face_bottom_mm: 30.0,
+            rest_opening_width_mm: 52.0,
+            mandible_attachment_depth_mm: 17.0,
         }
     }
 }
@@ -108,6 +119,13 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
     ("faceHalfWidth", |a| a.face_half_width_mm, 40.0, 70.0),
     ("faceTop", |a| a.face_top_mm, 20.0, 40.0),
     ("faceBottom", |a| a.face_bottom_mm, 20.0, 45.0),
+    ("restOpeningWidth", |a| a.rest_opening_width_mm, 4.0, 70.0),
+    (
+        "mandibleAttachmentDepth",
+        |a| a.mandible_attachment_depth_mm,
+        8.0,
+        43.0,
+    ),
 ];
 
 impl AnatomyParams {
@@ -129,6 +147,8 @@ impl AnatomyParams {
             "faceHalfWidth" => &mut self.face_half_width_mm,
             "faceTop" => &mut self.face_top_mm,
             "faceBottom" => &mut self.face_bottom_mm,
+            "restOpeningWidth" => &mut self.rest_opening_width_mm,
+            "mandibleAttachmentDepth" => &mut self.mandible_attachment_depth_mm,
             _ => return None,
         })
     }
@@ -171,6 +191,23 @@ impl AnatomyParams {
                 ),
             });
         }
+        if self.rest_opening_width_mm > self.mouth_width_mm {
+            return Err(AnatomyError {
+                parameter: "restOpeningWidth",
+                value: self.rest_opening_width_mm,
+                expected: format!("at most the mouth width = {} mm", self.mouth_width_mm),
+            });
+        }
+        if self.mandible_attachment_depth_mm > self.face_bottom_mm - 2.0 {
+            return Err(AnatomyError {
+                parameter: "mandibleAttachmentDepth",
+                value: self.mandible_attachment_depth_mm,
+                expected: format!(
+                    "at most faceBottom − 2 mm = {} mm",
+                    self.face_bottom_mm - 2.0
+                ),
+            });
+        }
         // The arch must not bend the face patch past 90° at its lateral rim.
         if self.face_half_width_mm > 0.5 * std::f64::consts::PI * self.arch_radius_mm {
             return Err(AnatomyError {
@@ -207,5 +244,18 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(a.validate().unwrap_err().parameter, "upperLipHeight");
+        let a = AnatomyParams {
+            rest_opening_width_mm: 60.0,
+            ..Default::default()
+        };
+        assert_eq!(a.validate().unwrap_err().parameter, "restOpeningWidth");
+        let a = AnatomyParams {
+            mandible_attachment_depth_mm: 29.0,
+            ..Default::default()
+        };
+        assert_eq!(
+            a.validate().unwrap_err().parameter,
+            "mandibleAttachmentDepth"
+        );
     }
 }

@@ -480,6 +480,12 @@ fn anatomy_description(name: &str) -> &'static str {
         "faceHalfWidth" => "Half-width of the modelled face patch (to the fixed rim)",
         "faceTop" => "Height of the face patch above the lip opening (to the fixed rim)",
         "faceBottom" => "Depth of the face patch below the lip opening (to the rim under the chin)",
+        "restOpeningWidth" => {
+            "Width of the rest lip opening; the lips touch from its ends to the mouth corners"
+        }
+        "mandibleAttachmentDepth" => {
+            "Depth below the lip opening from which the deep lower face is attached to the mandible"
+        }
         other => panic!("anatomy parameter {other} has no FMU description"),
     }
 }

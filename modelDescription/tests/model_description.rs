@@ -77,6 +77,8 @@ const RELEASED: &[(&str, u32)] = &[
     ("anatomy.faceHalfWidth", 3112),
     ("anatomy.faceTop", 3113),
     ("anatomy.faceBottom", 3114),
+    ("anatomy.restOpeningWidth", 3115),
+    ("anatomy.mandibleAttachmentDepth", 3116),
     ("material.c10", 3200),
     ("material.c01", 3201),
     ("material.c11", 3202),

@@ -4,7 +4,9 @@
 //! (mm, 0 at the midline), v height (mm, 0 at the lip opening), w ∈ [0, 1] the fraction of the
 //! tissue thickness (0 deep, on bone and teeth; 1 superficial, the skin). The lip opening is a slit
 //! along v = 0 for |u| < mouth width/2 whose nodes are duplicated (upper- and lower-lip copies) and
-//! opened into a lens of height `rest_lip_gap_mm`. Columns beyond the mouth corners and rows above
+//! opened into a lens of height `rest_lip_gap_mm` and width `rest_opening_width_mm` (at most the
+//! mouth width): between the lens's ends and the mouth corners the two copies coincide, the lips
+//! touch and are held apart only by the lip–lip contact. Columns beyond the mouth corners and rows above
 //! and below the slit are one OO ring width apart (subdivided per level), so that OO ring r is the
 //! band of elements at ring distance r from the slit: the rings run concentrically around the
 //! opening. Away from the rings the grid coarsens towards the rim.
@@ -277,7 +279,9 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
     };
 
     // Nodes.
-    let lens = |u: f64| (1.0 - (u / u0).powi(2)).max(0.0).sqrt();
+    // The rest opening spans `rest_opening_width_mm`; beyond it the margins touch.
+    let uo = 0.5 * a.rest_opening_width_mm;
+    let lens = |u: f64| (1.0 - (u / uo).powi(2)).max(0.0).sqrt();
     let decay = 2.0 * rw;
     let mut nodes: Vec<Vec3> = Vec::with_capacity(ni * nj * nk + ni * nk);
     let mut id = vec![usize::MAX; ni * nj * nk];
@@ -379,7 +383,7 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
         } else if w == 0.0 {
             if vg > a.upper_lip_height_mm {
                 node_role[n] = NodeRole::Skull;
-            } else if vg < -a.lower_lip_height_mm {
+            } else if vg < -a.mandible_attachment_depth_mm {
                 node_role[n] = NodeRole::Mandible;
             }
         }
@@ -663,6 +667,35 @@ mod tests {
             (mid_gap * 1e3 - a.rest_lip_gap_mm).abs() < 1e-6,
             "gap {mid_gap}"
         );
+    }
+
+    #[test]
+    fn a_narrow_rest_opening_leaves_the_lips_touching_towards_the_corners() {
+        let a = AnatomyParams {
+            rest_opening_width_mm: 30.0,
+            ..Default::default()
+        };
+        let f = build_face(&a, MeshLevel::Default).unwrap();
+        let mut mid_gap: f64 = 0.0;
+        for (&u, &l) in f.upper_margin_nodes.iter().zip(&f.lower_margin_nodes) {
+            let (pu, pl) = (f.mesh.nodes[u], f.mesh.nodes[l]);
+            assert_ne!(u, l);
+            let gap = (pu.y - pl.y) * 1e3;
+            assert!(gap >= 0.0);
+            mid_gap = mid_gap.max(gap);
+            // Beyond the rest opening the copies coincide: the lips touch. Arc length u along the
+            // arch from the node's angle about the arch axis (z = −r).
+            let r = a.arch_radius_mm * 1e-3;
+            let u_mm = r * pu.x.atan2(pu.z + r) * 1e3;
+            if u_mm.abs() >= 0.5 * a.rest_opening_width_mm {
+                assert!(
+                    (pu - pl).norm() < 1e-12,
+                    "pair at x = {} mm is apart",
+                    pu.x * 1e3
+                );
+            }
+        }
+        assert!((mid_gap - a.rest_lip_gap_mm).abs() < 1e-6, "gap {mid_gap}");
     }
 
     #[test]
