@@ -73,6 +73,7 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
     o["substeps"] = r.substeps.into();
     o["max_volume_change"] = r.max_volume_change.into();
     o["max_penetration_mm"] = r.max_penetration_mm.into();
+    o["final_penetration_mm"] = r.final_penetration_mm.into();
     let c = &r.counters;
     o["stages_s"] = serde_json::json!({
         "assemble": c.assemble_s, "factorize": c.factorize_s, "solve": c.solve_s,
