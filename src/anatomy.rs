@@ -12,7 +12,9 @@ use std::fmt;
 pub struct AnatomyParams {
     /// Mouth width, corner to corner, measured along the dental arch (reference ≈ 52).
     pub mouth_width_mm: f64,
-    /// Vertical gap between the lips at the midline at rest (lips slightly apart).
+    /// Vertical gap between the lips at the midline at rest (lips slightly apart). Default 4, at
+    /// the upper end of the normal resting interlabial gap: calibrated together with
+    /// `rest_opening_width_mm` (see there).
     pub rest_lip_gap_mm: f64,
     /// Upper lip height: lip opening to nose base (reference 15–20).
     pub upper_lip_height_mm: f64,
@@ -43,11 +45,26 @@ pub struct AnatomyParams {
     /// Width of the rest lip opening along the arch, centred on the midline: the lips are apart
     /// (a lens of height `rest_lip_gap_mm` at the midline) only over this width and touch from
     /// its ends out to the mouth corners, as real lips at rest do. At most `mouth_width_mm`;
-    /// equal to it (the default), the lens spans the whole mouth.
+    /// equal to it, the lens spans the whole mouth (the model before this parameter: rest
+    /// W ≈ 49 mm).
+    ///
+    /// Calibration: the default 30 mm (about 60 % of the mouth width) with a 4 mm midline gap was
+    /// chosen by a screen of experiments 1–2 (README, "Agreement with the paper"): rest widths
+    /// 20–52 mm × midline gaps 2–5 mm at mesh level 0, the best two checked at level 1, for the
+    /// number of the paper's findings that hold and the RMS distance to its tables. Against the
+    /// 52 mm / 2 mm lens it keeps every finding that held, adds the rounding area of upper 3 +
+    /// lower 2 (28.6 mm², range 20–30), cuts the W RMS from 24 to 17 mm (experiment 1) and from 15
+    /// to 9 mm (experiment 2) and the lip–lip penetration from 0.11 to 0.07 mm; the single-ring
+    /// areas get worse (A RMS 28 → 48 mm²: the superficial rings no longer close the lips). 25 mm
+    /// fits experiments 1–2 better (W RMS 14 / 2.7 mm) but left 0.19 mm of penetration at 500 ms in
+    /// experiment 3's jaw16, over the test's 0.1 mm.
     pub rest_opening_width_mm: f64,
     /// Depth below the lip opening from which the deep surface of the lower face is attached to
     /// the mandible (the chin); above it the lower lip and the mentalis region are loose tissue
     /// that slides on the lower incisors and gums. The default equals `lower_lip_height_mm`.
+    /// Measured: moving it towards the chin (22 or 27 mm) leaves experiment 3's lip opening
+    /// unchanged (H 14.7 mm at 10 mm jaw opening, level 1): the lower lip follows the jaw through
+    /// the chin skin and the lateral rim, not through the deep attachment.
     pub mandible_attachment_depth_mm: f64,
 }
 
@@ -55,7 +72,7 @@ impl Default for AnatomyParams {
     fn default() -> Self {
         Self {
             mouth_width_mm: 52.0,
-            rest_lip_gap_mm: 2.0,
+            rest_lip_gap_mm: 4.0,
             upper_lip_height_mm: 17.0,
             lower_lip_height_mm: 17.0,
             upper_lip_thickness_mm: 11.0,
@@ -69,7 +86,7 @@ impl Default for AnatomyParams {
             face_half_width_mm: 65.0,
             face_top_mm: 25.0,
             face_bottom_mm: 30.0,
-            rest_opening_width_mm: 52.0,
+            rest_opening_width_mm: 30.0,
             mandible_attachment_depth_mm: 17.0,
         }
     }

@@ -23,7 +23,6 @@ const KNOWN_DISAGREEMENTS: &[&str] = &[
     "T1.lower_protrudes_more",
     "T2.lower_protrudes_more",
     "T2.lower_outward",
-    "T2.rounding_area",
 ];
 
 fn run_all(cases: Vec<Case>) -> Vec<CaseResult> {
@@ -83,10 +82,11 @@ fn experiments_1_and_2_reproduce_the_findings_or_report_the_disagreement() {
             r.wall_s
         );
         // Contact is real and volume is nearly preserved. The issue asks for ≤ 0.1 mm of
-        // penetration: teeth contacts stay under 0.02 mm, but the lip–lip node pairs reach 0.11 mm
-        // of vertical overlap in the all-layer cases U3L3 and U4L3, where the lower lip protrudes
-        // past the upper and the pairs shear (README, known limitations). This bound is that
-        // measured value with a margin, not the issue's target.
+        // penetration: teeth contacts stay under 0.02 mm, but the lip–lip node pairs reached
+        // 0.11 mm of vertical overlap in the all-layer cases U3L3 and U4L3 with the full-width rest
+        // lens, where the lower lip protrudes past the upper and the pairs shear (README, known
+        // limitations); with the calibrated rest opening they reach 0.07 mm (U4L3). This bound is
+        // the older measured value with a margin, not the issue's target.
         assert!(
             r.max_penetration_mm <= 0.15,
             "{}: penetration {} mm",
