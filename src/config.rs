@@ -37,6 +37,12 @@ pub struct SolverSettings {
     pub max_substep_depth: usize,
     /// Lumped or consistent mass.
     pub mass: MassKind,
+    /// Largest contact penetration (m) a linearly implicit step may end with: an attempt whose
+    /// solve leaves any contributor deeper ([`crate::fem::ForceContributor::max_penetration`]) is
+    /// rejected and halved like one that inverts an element. Default 5e-4 m (0.5 mm, five times
+    /// the 0.1 mm bound for resting contact, so the contact law and its multipliers, not
+    /// the step size, keep normal runs within 0.1 mm); `f64::INFINITY` disables the check.
+    pub max_penetration: f64,
 }
 
 impl Default for SolverSettings {
@@ -48,6 +54,7 @@ impl Default for SolverSettings {
             max_newton_iterations: 25,
             max_substep_depth: 8,
             mass: MassKind::Lumped,
+            max_penetration: 5e-4,
         }
     }
 }

@@ -314,9 +314,11 @@ pub struct Case {
 /// pterygoid together), found by calibration so that the jaw opens by about 10, 16 and 21 mm with
 /// the face attached: `lipjaw calibrate-jaw` bisects the opener activation in the experiment-3
 /// scene (OO upper 3 + lower 2 at 0.5, default mesh level) until the opening at 500 ms is within
-/// 0.25 mm of the target (measured 9.89, 15.99 and 20.79 mm).
+/// 0.25 mm of the target (measured 10.11, 15.85 and 20.94 mm; recalibrated when the lower
+/// incisors became a surface of their own, which no longer holds the jaw back by a phantom copy
+/// of the upper incisors' face).
 pub const EXPERIMENT3_OPENER_LEVELS: [(f64, f64); 3] =
-    [(10.0, 0.172), (16.0, 0.281), (21.0, 0.469)];
+    [(10.0, 0.140625), (16.0, 0.21875), (21.0, 0.359375)];
 
 /// An experiment's cases.
 pub fn experiment(n: u32) -> Option<Vec<Case>> {

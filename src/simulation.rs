@@ -225,10 +225,86 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
     if m.muscle.lambda_star <= 1.0 {
         return Err(config_error("material.lambdaStar", "must be > 1"));
     }
+    let bound = cfg.solver.max_penetration;
+    if bound.is_nan() || bound <= 0.0 {
+        return Err(config_error(
+            "solver.maxPenetration",
+            format!("{bound} must be > 0 (infinite disables the check)"),
+        ));
+    }
     if cfg.solver.max_newton_iterations == 0 {
         return Err(config_error("solver.maxNewtonIterations", "must be ≥ 1"));
     }
     Ok(())
+}
+
+/// The lip–teeth contacts of a scene: one skull-fixed surface with the jaw at rest; with a
+/// dynamic jaw the skull-fixed upper incisors and the lower incisors that move with the mandible.
+pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) -> Vec<TeethContact> {
+    let rest = &face.mesh.nodes;
+    let mut out = Vec::new();
+    let slaves = face.deep_free_nodes.clone();
+    let areas: Vec<f64> = slaves.iter().map(|&n| face.node_area[n]).collect();
+    // With the jaw at rest the upper and lower teeth are one skull-fixed surface; with a
+    // dynamic jaw the part below the upper incisor edge moves with the mandible.
+    let edge = face.teeth.edge;
+    let all = TeethRange {
+        y_min: f64::NEG_INFINITY,
+        y_max: f64::INFINITY,
+    };
+    if dynamic_jaw {
+        // Two rigid bodies. The upper incisors (skull-fixed) are the profile from its setback
+        // ramp's foot (e − transition, where it meets the lower row's radius) upwards: every
+        // deep node may touch them, and at rest they carry the lower-lip nodes the deep
+        // surface laid on the ramp. The lower incisors move with the mandible (frame nodes):
+        // a plate with a rounded incisal edge (`face.lower_teeth`), touched by the nodes
+        // below the opening. At rest the union of the two is the one profile of the
+        // jaw-at-rest scenes. (The full profile cut at the lower tip on the jaw frame put a
+        // phantom copy of the upper incisors' face on the lower teeth: a node coming back
+        // over the tip started up to 1.5 mm inside it, the penetration spikes of
+        // experiment 3.)
+        let [a, b] = face.jaw_frame_nodes;
+        let frame = Some(([a, b], [rest[a], rest[b]]));
+        let (lo_n, lo_a): (Vec<usize>, Vec<f64>) = slaves
+            .iter()
+            .zip(&areas)
+            .filter(|&(&n, _)| rest[n].y < 0.0)
+            .map(|(&n, &ar)| (n, ar))
+            .unzip();
+        let upper = TeethRange {
+            y_min: edge - face.teeth.transition,
+            y_max: f64::INFINITY,
+        };
+        out.push(TeethContact::new(
+            "lips-upper-teeth",
+            slaves.clone(),
+            &areas,
+            face.teeth,
+            upper,
+            None,
+            cp,
+        ));
+        out.push(TeethContact::new(
+            "lips-lower-teeth",
+            lo_n,
+            &lo_a,
+            face.lower_teeth,
+            all,
+            frame,
+            cp,
+        ));
+    } else {
+        out.push(TeethContact::new(
+            "lips-teeth",
+            slaves,
+            &areas,
+            face.teeth,
+            all,
+            None,
+            cp,
+        ));
+    }
+    out
 }
 
 /// Builds the scene: only what the scene names.
@@ -283,67 +359,8 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
     // lower-teeth contact of experiment 3 fail (jaw21: element inverted).
     let cp = ContactParams::default();
     if scene.lip_teeth_contact {
-        let slaves = face.deep_free_nodes.clone();
-        let areas: Vec<f64> = slaves.iter().map(|&n| face.node_area[n]).collect();
-        // With the jaw at rest the upper and lower teeth are one skull-fixed surface; with a
-        // dynamic jaw the part below the upper incisor edge moves with the mandible.
-        let edge = face.teeth.edge;
-        let all = TeethRange {
-            y_min: f64::NEG_INFINITY,
-            y_max: f64::INFINITY,
-        };
-        if scene.dynamic_jaw {
-            // Upper-lip and cheek nodes above the opening touch the skull-fixed upper incisors;
-            // those below touch the lower incisors, which move with the mandible (frame nodes).
-            let [a, b] = face.jaw_frame_nodes;
-            let frame = Some(([a, b], [rest[a], rest[b]]));
-            let (mut up, mut lo) = (Vec::new(), Vec::new());
-            for (&n, &ar) in slaves.iter().zip(&areas) {
-                if rest[n].y >= 0.0 {
-                    up.push((n, ar))
-                } else {
-                    lo.push((n, ar))
-                }
-            }
-            let (up_n, up_a): (Vec<usize>, Vec<f64>) = up.into_iter().unzip();
-            let (lo_n, lo_a): (Vec<usize>, Vec<f64>) = lo.into_iter().unzip();
-            let upper = TeethRange {
-                y_min: edge,
-                y_max: f64::INFINITY,
-            };
-            let lower_tip = edge + cfg.anatomy.overbite_mm * 1e-3;
-            let lower = TeethRange {
-                y_min: f64::NEG_INFINITY,
-                y_max: lower_tip,
-            };
-            contributors.push(Box::new(TeethContact::new(
-                "lips-upper-teeth",
-                up_n,
-                &up_a,
-                face.teeth,
-                upper,
-                None,
-                cp,
-            )));
-            contributors.push(Box::new(TeethContact::new(
-                "lips-lower-teeth",
-                lo_n,
-                &lo_a,
-                face.teeth,
-                lower,
-                frame,
-                cp,
-            )));
-        } else {
-            contributors.push(Box::new(TeethContact::new(
-                "lips-teeth",
-                slaves,
-                &areas,
-                face.teeth,
-                all,
-                None,
-                cp,
-            )));
+        for c in teeth_contacts(&face, scene.dynamic_jaw, cp) {
+            contributors.push(Box::new(c));
         }
     }
     if scene.lip_lip_contact {

@@ -143,6 +143,7 @@ fn openers_at_full_activation_fail_cleanly_with_the_state_restored() {
 #[test]
 fn experiment_3_reproduces_the_findings() {
     let base = SimulationConfig::default();
+    assert_eq!(base.solver.step_size, COMMUNICATION_STEP);
     let res: Vec<(String, lipjaw::metrics::LipMetrics)> = experiment(3)
         .unwrap()
         .iter()
@@ -158,19 +159,18 @@ fn experiment_3_reproduces_the_findings() {
                 r.metrics.opening_height_mm,
                 r.metrics.opening_area_mm2
             );
-            // At rest (500 ms) the contacts hold within 0.1 mm. During the opening the moving
-            // lower-teeth contact has transient spikes (1.5 mm for two steps near 475 ms in jaw16,
-            // not removed by halving the step: README, known limitations); they are reported,
-            // not asserted.
+            // The contacts hold within 0.1 mm at every accepted step (the communication step is
+            // the internal step), during the opening too: the moving lower incisors once had
+            // transient spikes here (1.5 mm for two steps near 475 ms in jaw16).
             eprintln!(
                 "{}: penetration at 500 ms {:.3} mm, peak {:.3} mm",
                 c.name, r.final_penetration_mm, r.max_penetration_mm
             );
             assert!(
-                r.final_penetration_mm <= 0.1,
-                "{}: penetration {}",
+                r.max_penetration_mm <= 0.1,
+                "{}: peak penetration {} mm",
                 c.name,
-                r.final_penetration_mm
+                r.max_penetration_mm
             );
             (c.name.clone(), r.metrics)
         })

@@ -48,6 +48,10 @@ fn law_energy(k: f64, delta: f64, s: f64) -> f64 {
 
 /// The incisor and gum surface: radius r(y) = R + d(y) about the vertical axis through
 /// (0, ·, −R), with d(y) = −overjet·(1 − smoothstep(y; e − 3 mm, e)). Lengths in m.
+///
+/// With an [`IncisalTip`] the surface is instead one tooth row alone, the lower incisors: a plate
+/// of radius R − overjet (labial face), 2·r thick, closed at its tip by a half-round incisal edge
+/// of radius r (see [`TeethProfile::gap`]).
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct TeethProfile {
     /// Arch radius R (m).
@@ -58,6 +62,17 @@ pub struct TeethProfile {
     pub edge: f64,
     /// Height of the transition below the edge (m).
     pub transition: f64,
+    /// `Some`: the lower incisors alone, a plate ending in a rounded incisal edge.
+    pub incisal_tip: Option<IncisalTip>,
+}
+
+/// The incisal edge of the lower incisors modelled as a plate (lengths in m).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct IncisalTip {
+    /// Height of the incisal edge (top of the rounding) in the teeth's rest frame.
+    pub height: f64,
+    /// Radius r of the rounding, half the plate's thickness.
+    pub radius: f64,
 }
 
 impl TeethProfile {
@@ -81,20 +96,71 @@ impl TeethProfile {
         )
     }
 
+    /// The lower incisors alone (the row that moves with the mandible): this profile's lower
+    /// labial face, radius R − overjet, as a plate ending at height `tip` in an incisal edge
+    /// rounded with `radius` (m). Carrying the full profile on the jaw frame instead would put a
+    /// phantom copy of the upper incisors' face, `overjet` in front of the lower incisors, on the
+    /// mandible; and cutting a surface off at the tip makes the gap jump for a node that comes
+    /// back over it. The plate's gap is continuous everywhere.
+    pub fn lower_incisors(&self, tip: f64, radius: f64) -> Self {
+        Self {
+            incisal_tip: Some(IncisalTip {
+                height: tip,
+                radius,
+            }),
+            ..*self
+        }
+    }
+
     /// Gap g, gradient and Hessian at a point given in the teeth's own (rest) frame.
+    ///
+    /// Profile: g = ρ − R − d(y). Plate (with an [`IncisalTip`] of height h and radius r): with
+    /// ρ_c = R − overjet − r the plate's mid-surface and y_c = h − r the centre of the rounding,
+    /// g is the distance in the (ρ, y) half-plane to the half-line {ρ = ρ_c, y ≤ y_c}, minus r:
+    /// |ρ − ρ_c| − r below y_c (labial and lingual faces), |(ρ − ρ_c, y − y_c)| − r above.
     pub fn gap(&self, p: &Vec3) -> (f64, Vec3, Mat3) {
         let (x, zc) = (p.x, p.z + self.arch_radius);
         let rho = (x * x + zc * zc).sqrt().max(1e-12);
+        let (drho, mut h) = Self::radial(x, zc, rho);
+        if let Some(tip) = self.incisal_tip {
+            return Self::plate_gap(
+                rho - (self.arch_radius - self.overjet - tip.radius),
+                p.y - (tip.height - tip.radius),
+                tip.radius,
+                drho,
+                h,
+            );
+        }
         let (d, dd, ddd) = self.setback(p.y);
         let g = rho - self.arch_radius - d;
-        let n = Vec3::new(x / rho, -dd, zc / rho);
+        let n = Vec3::new(drho.x, -dd, drho.z);
+        h[(1, 1)] = -ddd;
+        (g, n, h)
+    }
+
+    /// ∇ρ and ∇²ρ of the distance to the arch axis.
+    fn radial(x: f64, zc: f64, rho: f64) -> (Vec3, Mat3) {
         let mut h = Mat3::zeros();
         h[(0, 0)] = (1.0 - x * x / (rho * rho)) / rho;
         h[(2, 2)] = (1.0 - zc * zc / (rho * rho)) / rho;
         h[(0, 2)] = -x * zc / (rho * rho * rho);
         h[(2, 0)] = h[(0, 2)];
-        h[(1, 1)] = -ddd;
-        (g, n, h)
+        (Vec3::new(x / rho, 0.0, zc / rho), h)
+    }
+
+    /// The plate's gap from u = ρ − ρ_c, w = y − y_c, the rounding radius r and ∇ρ, ∇²ρ (see
+    /// [`TeethProfile::gap`]).
+    fn plate_gap(u: f64, w: f64, r: f64, drho: Vec3, hrho: Mat3) -> (f64, Vec3, Mat3) {
+        if w <= 0.0 {
+            let sg = if u >= 0.0 { 1.0 } else { -1.0 };
+            return (u.abs() - r, drho * sg, hrho * sg);
+        }
+        let dist = (u * u + w * w).sqrt().max(1e-12);
+        let ey = Vec3::new(0.0, 1.0, 0.0);
+        let n = drho * (u / dist) + ey * (w / dist);
+        let h = (drho * drho.transpose() + ey * ey.transpose() - n * n.transpose()) / dist
+            + hrho * (u / dist);
+        (dist - r, n, h)
     }
 }
 
@@ -460,6 +526,7 @@ mod tests {
             overjet: 0.005,
             edge: -0.0015,
             transition: 0.003,
+            incisal_tip: None,
         };
         let a0 = Vec3::new(0.0, 0.0019, -0.005);
         let b0 = a0 + Vec3::new(0.0, 0.0, -0.04);
@@ -520,6 +587,56 @@ mod tests {
                     grad[w][k]
                 );
             }
+        }
+    }
+
+    #[test]
+    fn plate_gap_derivatives_match_finite_differences_and_the_gap_is_continuous() {
+        let (c, _, _) = moving_teeth();
+        let plate = c.profile.lower_incisors(0.0019, 0.001);
+        // Labial face, lingual face, over the rounded edge, and across the edge's centre height.
+        let points = [
+            Vec3::new(0.003, -0.004, -0.0052),
+            Vec3::new(-0.002, -0.002, -0.0081),
+            Vec3::new(0.001, 0.0014, -0.0062),
+            Vec3::new(0.004, 0.0011, -0.0049),
+        ];
+        let h = 1e-7;
+        for p in points {
+            let (g, n, hg) = plate.gap(&p);
+            for k in 0..3 {
+                let mut a = p;
+                let mut b = p;
+                a[k] += h;
+                b[k] -= h;
+                let (ga, na, _) = plate.gap(&a);
+                let (gb, nb, _) = plate.gap(&b);
+                assert!(
+                    ((ga - gb) / (2.0 * h) - n[k]).abs() < 1e-6,
+                    "∂g/∂x{k} at {p:?}"
+                );
+                let col = (na - nb) / (2.0 * h);
+                for r in 0..3 {
+                    assert!(
+                        (col[r] - hg[(r, k)]).abs() < 1e-4 * (1.0 + hg.amax()),
+                        "H[{r},{k}] at {p:?}: fd {} vs {} (g {g})",
+                        col[r],
+                        hg[(r, k)]
+                    );
+                }
+            }
+        }
+        // In front of the labial face the plate is the profile's lower face, and g is continuous
+        // in y over the incisal edge (no range cut).
+        let front = Vec3::new(0.0, -0.006, -0.004);
+        assert!((plate.gap(&front).0 - c.profile.gap(&front).0).abs() < 1e-15);
+        let mut prev = plate.gap(&Vec3::new(0.0, 0.003, -0.0055)).0;
+        for k in 1..=100 {
+            let g = plate
+                .gap(&Vec3::new(0.0, 0.003 - k as f64 * 4e-5, -0.0055))
+                .0;
+            assert!((g - prev).abs() < 5e-5, "jump {prev} → {g}");
+            prev = g;
         }
     }
 }

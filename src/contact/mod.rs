@@ -18,7 +18,7 @@ pub mod node_to_surface;
 pub mod surface;
 pub mod two_pass;
 
-pub use analytic::{PairedNodeContact, TeethContact, TeethProfile, TeethRange};
+pub use analytic::{IncisalTip, PairedNodeContact, TeethContact, TeethProfile, TeethRange};
 pub use node_to_surface::NodeToSurfaceContact;
 pub use surface::ContactSurface;
 pub use two_pass::TwoPassContact;

@@ -105,6 +105,10 @@ pub struct FaceModel {
     pub fibre: Vec<Vec3>,
     /// The incisor and gum surface (upper part skull-fixed, lower part on the mandible).
     pub teeth: TeethProfile,
+    /// The lower incisors alone, as they move with the mandible (in its rest frame): the
+    /// labial face of `teeth` below the ramp, a plate closed by a rounded incisal edge at the
+    /// lower incisor tip (upper edge + overbite).
+    pub lower_teeth: TeethProfile,
     /// Two mandible-attached nodes in no element: the lower teeth's frame.
     pub jaw_frame_nodes: [usize; 2],
     /// Deep face nodes that are free and slide on the teeth.
@@ -137,6 +141,11 @@ pub struct FaceModel {
 
 /// Height over which the deep surface steps back from the upper to the lower incisors (mm).
 const TEETH_TRANSITION_MM: f64 = 3.0;
+
+/// Radius of the lower incisors' rounded incisal edge, half the crown's labio-lingual thickness
+/// near the edge (mm): a lower central incisor is about 6 mm thick at the cervix and tapers to
+/// 1–2 mm in its incisal third.
+const LOWER_INCISAL_RADIUS_MM: f64 = 1.0;
 
 fn smoothstep(x: f64, a: f64, b: f64) -> f64 {
     let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
@@ -487,7 +496,10 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
         overjet: a.overjet_mm * 1e-3,
         edge: e * 1e-3,
         transition: TEETH_TRANSITION_MM * 1e-3,
+        incisal_tip: None,
     };
+    let lower_teeth =
+        teeth.lower_incisors((e + a.overbite_mm) * 1e-3, LOWER_INCISAL_RADIUS_MM * 1e-3);
     let lower_incisor = Vec3::new(0.0, e + a.overbite_mm, -a.overjet_mm) * 1e-3;
     let jaw_frame_nodes = [nodes.len(), nodes.len() + 1];
     nodes.push(lower_incisor);
@@ -537,6 +549,7 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
         element_oo,
         fibre,
         teeth,
+        lower_teeth,
         jaw_frame_nodes,
         deep_free_nodes,
         midline_skin,

@@ -6,6 +6,7 @@
 //! as slave nodes): the engine maps what a contributor writes on them onto the unknowns that
 //! drive them, so contact against a moving jaw couples to the jaw with no special code.
 
+use super::error::StepError;
 use crate::{Mat3, Vec3};
 
 /// Receives the gradient and Hessian of a contributor's potential.
@@ -36,4 +37,26 @@ pub trait ForceContributor: Send {
     fn max_penetration(&self, x: &[Vec3]) -> f64;
     /// A short name for logs and counters.
     fn name(&self) -> &str;
+}
+
+/// The acceptance check of a step on contact: `Err` when a contributor's penetration at `x`
+/// exceeds `bound` (m), so the step is rejected and halved.
+pub(crate) fn check_penetration(
+    contributors: &[Box<dyn ForceContributor>],
+    x: &[Vec3],
+    bound: f64,
+) -> Result<(), StepError> {
+    if bound == f64::INFINITY {
+        return Ok(());
+    }
+    for c in contributors {
+        let depth = c.max_penetration(x);
+        if depth > bound || depth.is_nan() {
+            return Err(StepError::Penetration {
+                contributor: c.name().to_string(),
+                depth,
+            });
+        }
+    }
+    Ok(())
 }

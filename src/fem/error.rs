@@ -84,6 +84,14 @@ pub enum StepError {
         /// Where it appeared.
         what: String,
     },
+    /// A linearly implicit step ended with a contact penetration beyond
+    /// `SolverSettings::max_penetration`.
+    Penetration {
+        /// The contributor's name.
+        contributor: String,
+        /// Its penetration (m).
+        depth: f64,
+    },
     /// The linear system could not be solved.
     Linear(LinearSolveError),
     /// An input (step size, load, activation) is invalid.
@@ -107,6 +115,11 @@ impl std::fmt::Display for StepError {
                 "Newton did not converge in {iterations} iterations (relative residual {relative_residual:e})"
             ),
             StepError::NonFinite { what } => write!(f, "non-finite value in {what}"),
+            StepError::Penetration { contributor, depth } => write!(
+                f,
+                "contact {contributor} penetrates {:.3} mm (solver.maxPenetration)",
+                depth * 1e3
+            ),
             StepError::Linear(e) => write!(f, "{e}"),
             StepError::Input { what } => write!(f, "invalid input: {what}"),
         }

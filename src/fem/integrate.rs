@@ -11,7 +11,8 @@
 //! with a backtracking line search on ‖R‖ until ‖R‖ ≤ tol·‖R₀‖.
 //!
 //! A step attempt is rejected when an element inverts (det F ≤ 0 at a Gauss point), Newton fails,
-//! the linear solve fails or a value is not finite; the attempt is rolled back exactly (positions,
+//! the linear solve fails, a value is not finite or (linearly implicit) a contact penetrates
+//! deeper than `SolverSettings::max_penetration`; the attempt is rolled back exactly (positions,
 //! coordinates and contributor states are restored from copies) and replaced by two half steps,
 //! down to `SolverSettings::max_substep_depth`. Prescribed positions move linearly over the step.
 
@@ -163,6 +164,11 @@ impl Model {
                     });
                 }
                 self.check_inversion()?;
+                super::contributor::check_penetration(
+                    &self.contributors,
+                    &self.x,
+                    self.settings.max_penetration,
+                )?;
                 report.relative_residual = 0.0;
             }
             IntegrationMode::FullNewton => {

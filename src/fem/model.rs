@@ -374,6 +374,13 @@ impl Model {
                 return Err(param(name, format!("value {v} out of range")));
             }
         }
+        if !(settings.max_penetration > 0.0) {
+            let v = settings.max_penetration;
+            return Err(param(
+                "settings.max_penetration",
+                format!("value {v} must be > 0"),
+            ));
+        }
         if !finite3(&gravity) {
             return Err(param("gravity", "not finite".into()));
         }
@@ -804,9 +811,13 @@ impl Model {
     }
     /// Changes step size, mode or tolerances (the mass form is fixed at construction).
     pub fn set_settings(&mut self, s: SolverSettings) -> Result<(), StepError> {
-        if !(s.step_size > 0.0 && s.step_size.is_finite() && s.tolerance > 0.0) {
+        if !(s.step_size > 0.0
+            && s.step_size.is_finite()
+            && s.tolerance > 0.0
+            && s.max_penetration > 0.0)
+        {
             return Err(StepError::Input {
-                what: "settings: step_size and tolerance must be positive".into(),
+                what: "settings: step_size, tolerance and max_penetration must be positive".into(),
             });
         }
         let mass = self.settings.mass;
