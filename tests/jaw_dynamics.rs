@@ -349,3 +349,15 @@ fn full_activation_stays_anatomical() {
     );
     assert!(r.finite && o <= 50.0 && o > 5.0);
 }
+
+/// The TMJ capsule/ligament stop (θ_max) engages at a normal adult maximal opening: with the
+/// condyle at the crest of the eminence the incisors are 35–50 mm apart there.
+#[test]
+fn the_rotation_stop_sits_at_a_normal_maximal_opening() {
+    let p = JawParams::default();
+    let jaw = Mandible::new(&AnatomyParams::default(), p);
+    let tmax = p.max_rotation_rad.unwrap();
+    let open = jaw.opening_mm(&[p.path.length, tmax]);
+    eprintln!("opening at θ_max = {tmax} rad with the condyle at the crest: {open:.1} mm");
+    assert!((35.0..=50.0).contains(&open), "{open} mm");
+}

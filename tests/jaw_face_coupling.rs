@@ -93,12 +93,12 @@ fn all_jaw_muscles_at_full_activation_complete_within_anatomical_limits() {
     );
 }
 
-/// Openers at 1.0 open the jaw past about 25 mm, where the lower lip folds over the lower incisors
-/// and an element inverts (known limitation, README). The contract that must hold meanwhile: the
-/// failing communication step is refused, the state is rolled back exactly to its start, and the
-/// outputs up to there are finite and within anatomical limits.
+/// Openers at 1.0 (issue 4): the run completes, every step within anatomical limits (opening at
+/// most 50 mm), no element inverted or near it, nothing non-finite. (With the lower incisors
+/// carried as the whole teeth profile, the phantom upper face on the mandible shoved the lower
+/// lip over them and an element inverted.)
 #[test]
-fn openers_at_full_activation_fail_cleanly_with_the_state_restored() {
+fn openers_at_full_activation_complete_within_anatomical_limits() {
     let cfg = SimulationConfig {
         level: MeshLevel::Coarse,
         scene: SceneSpec {
@@ -109,35 +109,48 @@ fn openers_at_full_activation_fail_cleanly_with_the_state_restored() {
     };
     let mut sim = Simulation::new(cfg).unwrap();
     let ramp = Profile::paper_ramp(1.0);
-    let mut failed = false;
+    let (mut widest, mut worst_dv, mut deepest) = (0.0f64, 0.0f64, 0.0f64);
     for k in 0..100 {
         let a = ramp.at(k as f64 * COMMUNICATION_STEP);
         sim.set_jaw_activation(JawMuscle::AnteriorDigastric, a);
         sim.set_jaw_activation(JawMuscle::InferiorLateralPterygoid, a);
-        let before = sim.save_state();
-        match sim.advance(COMMUNICATION_STEP) {
-            Ok(_) => {
-                let m = sim.metrics();
-                assert!(m.jaw_opening_mm.is_finite() && m.jaw_opening_mm <= 50.0);
-            }
-            Err(e) => {
-                eprintln!(
-                    "openers at 1: refused at t = {:.3} s: {}",
-                    sim.time(),
-                    e.reason
-                );
-                assert_eq!(sim.save_state(), before, "state not rolled back");
-                failed = true;
-                break;
-            }
+        let st = sim
+            .advance(COMMUNICATION_STEP)
+            .unwrap_or_else(|e| panic!("openers at 1: refused at t = {:.3} s: {}", sim.time(), e));
+        let m = sim.metrics();
+        for v in [
+            m.jaw_opening_mm,
+            m.upper_protrusion_mm,
+            m.lower_protrusion_mm,
+            m.opening_area_mm2,
+            st.max_volume_change,
+            st.max_penetration_mm,
+        ] {
+            assert!(v.is_finite(), "t = {:.3} s: {m:?}", sim.time());
         }
+        assert!(
+            sim.positions()
+                .iter()
+                .all(|p| p.iter().all(|c| c.is_finite()))
+        );
+        assert!(m.jaw_opening_mm <= 50.0, "opening {} mm", m.jaw_opening_mm);
+        // The step acceptance bound (a fast opening: 13 mm in the first 95 ms at this level).
+        assert!(
+            st.max_penetration_mm <= 1e3 * SimulationConfig::default().solver.max_penetration,
+            "penetration {}",
+            st.max_penetration_mm
+        );
+        deepest = deepest.max(st.max_penetration_mm);
+        widest = widest.max(m.jaw_opening_mm);
+        worst_dv = worst_dv.max(st.max_volume_change);
     }
     eprintln!(
-        "openers at 1: jaw {:.2} mm at t = {:.3} s (completed: {})",
-        sim.metrics().jaw_opening_mm,
-        sim.time(),
-        !failed
+        "openers at 1: widest opening {widest:.2} mm, max |J - 1| {worst_dv:.3}, deepest \
+         contact {deepest:.3} mm"
     );
+    // Far open (the calibrated 21 mm needs 0.36), and no element near inversion.
+    assert!(widest > 21.0, "opening only {widest} mm");
+    assert!(worst_dv < 0.1, "max |J - 1| {worst_dv}");
 }
 
 #[test]

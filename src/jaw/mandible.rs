@@ -81,6 +81,9 @@ pub struct JawParams {
     /// Overshoot over which the s-limit force blends in (m).
     pub path_limit_onset_m: f64,
     /// Largest pitch θ_max (rad) before the capsule/ligament stop engages; `None` disables it.
+    /// Default 0.5 rad: with the condyle at the crest of the eminence the incisors are then 40 mm
+    /// apart, a normal adult maximal opening (40–55 mm); the openers at full activation with the
+    /// face attached stop short of it (29 mm), the face and the s-limit holding them.
     pub max_rotation_rad: Option<f64>,
     /// Stiffness of the rotation stop (N·m/rad).
     pub rotation_limit_stiffness: f64,
