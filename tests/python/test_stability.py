@@ -156,8 +156,9 @@ import report_stability as rs  # noqa: E402
 QUICK_CASES = {
     # name in report_stability.cases -> communication plan [(h s, steps)] (shortened)
     "bulkModulus=1e+07": [(0.005, 30)],
-    # Known failure (scripts/report-stability): at K = 1e8 Pa the lips are accepted with 1-4 mm of
-    # contact penetration from t = 75 ms before a step discards on an inverted element.
+    # At K = 1e8 Pa the lips were accepted with 1-4 mm of contact penetration from t = 75 ms
+    # before a step discarded on an inverted element; such attempts are now halved
+    # (solver.max_penetration, 0.5 mm).
     "bulkModulus=1e+08": [(0.005, 20)],
     "c10x100": [(0.005, 30)],
     "openers=1+OO=1": [(0.005, 30)],
@@ -166,7 +167,7 @@ QUICK_CASES = {
 }
 
 
-KNOWN_FAILING = {"bulkModulus=1e+08"}
+KNOWN_FAILING: set[str] = set()
 
 
 @pytest.mark.parametrize("name", [
