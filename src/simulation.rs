@@ -246,7 +246,7 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
     let slaves = face.deep_free_nodes.clone();
     let areas: Vec<f64> = slaves.iter().map(|&n| face.node_area[n]).collect();
     // With the jaw at rest the upper and lower teeth are one skull-fixed surface; with a
-    // dynamic jaw the part below the upper incisor edge moves with the mandible.
+    // dynamic jaw the lower incisors are a second surface that moves with the mandible.
     let edge = face.teeth.edge;
     let all = TeethRange {
         y_min: f64::NEG_INFINITY,
