@@ -314,9 +314,9 @@ pub struct Case {
 /// pterygoid together), found by calibration so that the jaw opens by about 10, 16 and 21 mm with
 /// the face attached: `lipjaw calibrate-jaw` bisects the opener activation in the experiment-3
 /// scene (OO upper 3 + lower 2 at 0.5, default mesh level) until the opening at 500 ms is within
-/// 0.25 mm of the target (measured 10.11, 15.85 and 20.94 mm; recalibrated when the lower
-/// incisors became a surface of their own, which no longer holds the jaw back by a phantom copy
-/// of the upper incisors' face).
+/// 0.25 mm of the target (measured 10.07, 15.77 and 20.92 mm with the calibrated rest opening;
+/// recalibrated when the lower incisors became a surface of their own, which no longer holds the
+/// jaw back by a phantom copy of the upper incisors' face).
 pub const EXPERIMENT3_OPENER_LEVELS: [(f64, f64); 3] =
     [(10.0, 0.140625), (16.0, 0.21875), (21.0, 0.359375)];
 
