@@ -10,6 +10,7 @@
 //!   rule). A closed mouth (the centre is covered) gives W = H = A = 0.
 
 use crate::Vec3;
+use std::cell::RefCell;
 
 /// The lip metrics of one posture, in mm and mm².
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
@@ -44,115 +45,210 @@ pub struct Opening {
 /// Scan-line spacing (mm).
 const SCAN_MM: f64 = 0.02;
 
+/// Width of the x bins the projected triangles are sorted into (mm).
+const BIN_MM: f64 = 0.25;
+
+/// Half-height margin (mm) of the y window a scan line first looks in around the previous gap.
+const WINDOW_MM: f64 = 1.0;
+
+/// Reusable buffers of [`frontal_opening`]: the projected triangles, their boxes and the x bins.
+#[derive(Debug, Clone, Default)]
+pub struct OpeningScratch {
+    /// Projected triangle corners (mm).
+    proj: Vec<[(f64, f64); 3]>,
+    /// Per triangle: x min, x max, y min, y max (mm).
+    bbox: Vec<[f64; 4]>,
+    /// Triangles of bin b: `bin_tris[bin_start[b]..bin_start[b + 1]]`.
+    bin_start: Vec<u32>,
+    bin_tris: Vec<u32>,
+    /// Covered intervals of the current scan line.
+    intervals: Vec<(f64, f64)>,
+}
+
+/// The covered y interval of projected triangle `p` on the vertical line x = xs, if any.
+#[inline]
+fn triangle_interval(p: &[(f64, f64); 3], xs: f64) -> Option<(f64, f64)> {
+    let mut ymin = f64::INFINITY;
+    let mut ymax = f64::NEG_INFINITY;
+    for k in 0..3 {
+        let (a, b) = (p[k], p[(k + 1) % 3]);
+        if (a.0 - xs) * (b.0 - xs) <= 0.0 {
+            let y = if (b.0 - a.0).abs() < 1e-15 {
+                a.1.min(b.1)
+            } else {
+                a.1 + (b.1 - a.1) * (xs - a.0) / (b.0 - a.0)
+            };
+            let y2 = if (b.0 - a.0).abs() < 1e-15 {
+                a.1.max(b.1)
+            } else {
+                y
+            };
+            ymin = ymin.min(y);
+            ymax = ymax.max(y2);
+        }
+    }
+    (ymin <= ymax).then_some((ymin, ymax))
+}
+
+/// The largest uncovered hole between the merged `intervals` (sorted here) that overlaps `want`.
+/// Also reports whether the points `edges` are both covered (used by the windowed search).
+fn largest_hole(
+    intervals: &mut [(f64, f64)],
+    want: (f64, f64),
+    edges: (f64, f64),
+) -> (Option<(f64, f64)>, bool) {
+    intervals.sort_by(|a, b| a.0.total_cmp(&b.0));
+    let mut best: Option<(f64, f64)> = None;
+    let mut reach = f64::NEG_INFINITY;
+    let (mut lo_covered, mut hi_covered) = (false, false);
+    for &(lo, hi) in intervals.iter() {
+        if lo > reach && reach > f64::NEG_INFINITY {
+            let hole = (reach, lo);
+            if hole.0 < want.1 && hole.1 > want.0 {
+                best = Some(match best {
+                    Some(b) if b.1 - b.0 >= hole.1 - hole.0 => b,
+                    _ => hole,
+                });
+            }
+        }
+        reach = reach.max(hi);
+        lo_covered |= lo <= edges.0 && edges.0 <= hi;
+        hi_covered |= lo <= edges.1 && edges.1 <= hi;
+    }
+    (best, lo_covered && hi_covered)
+}
+
+impl OpeningScratch {
+    /// Projects the triangles (mm) and sorts them into x bins.
+    fn prepare(&mut self, x: &[Vec3], triangles: &[[usize; 3]]) -> (f64, f64) {
+        self.proj.clear();
+        self.proj.extend(
+            triangles
+                .iter()
+                .map(|t| std::array::from_fn(|k| (x[t[k]].x * 1e3, x[t[k]].y * 1e3))),
+        );
+        self.bbox.clear();
+        self.bbox.extend(self.proj.iter().map(|p| {
+            let mut b = [
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+                f64::INFINITY,
+                f64::NEG_INFINITY,
+            ];
+            for q in p {
+                b = [b[0].min(q.0), b[1].max(q.0), b[2].min(q.1), b[3].max(q.1)];
+            }
+            b
+        }));
+        let x_lo = self.bbox.iter().map(|b| b[0]).fold(f64::INFINITY, f64::min);
+        let x_hi = self
+            .bbox
+            .iter()
+            .map(|b| b[1])
+            .fold(f64::NEG_INFINITY, f64::max);
+        let nbins = self.nbins(x_lo, x_hi);
+        // Counting sort of the triangles into every bin their x range touches.
+        self.bin_start.clear();
+        self.bin_start.resize(nbins + 1, 0);
+        for b in &self.bbox {
+            for k in bin_of(b[0], x_lo, nbins)..=bin_of(b[1], x_lo, nbins) {
+                self.bin_start[k + 1] += 1;
+            }
+        }
+        for k in 0..nbins {
+            self.bin_start[k + 1] += self.bin_start[k];
+        }
+        self.bin_tris.clear();
+        self.bin_tris.resize(self.bin_start[nbins] as usize, 0);
+        let mut fill: Vec<u32> = self.bin_start[..nbins].to_vec();
+        for (i, b) in self.bbox.iter().enumerate() {
+            for f in &mut fill[bin_of(b[0], x_lo, nbins)..=bin_of(b[1], x_lo, nbins)] {
+                self.bin_tris[*f as usize] = i as u32;
+                *f += 1;
+            }
+        }
+        (x_lo, x_hi)
+    }
+
+    fn nbins(&self, x_lo: f64, x_hi: f64) -> usize {
+        if x_hi > x_lo {
+            ((x_hi - x_lo) / BIN_MM).ceil() as usize + 1
+        } else {
+            1
+        }
+    }
+
+    /// Collects the covered intervals on x = xs of the triangles whose y range meets `window`
+    /// (all when `window` is None).
+    fn covered(&mut self, xs: f64, x_range: (f64, f64), window: Option<(f64, f64)>) {
+        self.intervals.clear();
+        let (x_lo, x_hi) = x_range;
+        if xs < x_lo || xs > x_hi {
+            return;
+        }
+        let nbins = self.bin_start.len() - 1;
+        let k = bin_of(xs, x_lo, nbins);
+        let (w_lo, w_hi) = window.unwrap_or((f64::NEG_INFINITY, f64::INFINITY));
+        for &ti in &self.bin_tris[self.bin_start[k] as usize..self.bin_start[k + 1] as usize] {
+            let b = &self.bbox[ti as usize];
+            if xs < b[0] || xs > b[1] || b[3] < w_lo || b[2] > w_hi {
+                continue;
+            }
+            if let Some(iv) = triangle_interval(&self.proj[ti as usize], xs) {
+                self.intervals.push(iv);
+            }
+        }
+    }
+
+    /// The uncovered interval at scan line xs that overlaps (or contains) `want`: first among the
+    /// triangles near `want` only, which is exact when both window edges are covered (no hole
+    /// overlapping `want` can then reach beyond the window, and every hole inside it is bounded
+    /// by triangles that meet it); otherwise among all triangles.
+    fn gap_at(&mut self, xs: f64, x_range: (f64, f64), want: (f64, f64)) -> Option<(f64, f64)> {
+        let window = (want.0 - WINDOW_MM, want.1 + WINDOW_MM);
+        self.covered(xs, x_range, Some(window));
+        let (best, edges_covered) = largest_hole(&mut self.intervals, want, window);
+        if edges_covered {
+            return best;
+        }
+        self.covered(xs, x_range, None);
+        largest_hole(&mut self.intervals, want, window).0
+    }
+}
+
+#[inline]
+fn bin_of(xs: f64, x_lo: f64, nbins: usize) -> usize {
+    (((xs - x_lo) / BIN_MM).floor().max(0.0) as usize).min(nbins - 1)
+}
+
 /// Measures the uncovered region around `centre` (m; x, y used) of the projection of `triangles`
 /// (node indices into `x`, metres) on the x–y plane.
+///
+/// Each scan line first looks only at the triangles whose y range meets a window of
+/// ±[`WINDOW_MM`] around the previous line's gap, and falls back to all triangles of its x bin
+/// when that is not conclusive; the result is the same as merging all triangles on every line.
 pub fn frontal_opening(
     x: &[Vec3],
     triangles: &[[usize; 3]],
     centre: Vec3,
-    scratch: &mut Vec<(f64, f64)>,
+    scratch: &mut OpeningScratch,
 ) -> Opening {
-    // Work in mm. Triangles are projected once and bucketed by x (1 mm bins), so a scan line
-    // only visits the triangles that can cross it.
     let cx = centre.x * 1e3;
     let cy = centre.y * 1e3;
-    let proj: Vec<[(f64, f64); 3]> = triangles
-        .iter()
-        .map(|t| std::array::from_fn(|k| (x[t[k]].x * 1e3, x[t[k]].y * 1e3)))
-        .collect();
-    let x_lo = proj
-        .iter()
-        .flatten()
-        .map(|p| p.0)
-        .fold(f64::INFINITY, f64::min);
-    let x_hi = proj
-        .iter()
-        .flatten()
-        .map(|p| p.0)
-        .fold(f64::NEG_INFINITY, f64::max);
-    const BIN_MM: f64 = 1.0;
-    let nbins = if x_hi > x_lo {
-        ((x_hi - x_lo) / BIN_MM).ceil() as usize + 1
-    } else {
-        1
-    };
-    let bin_of = |xs: f64| (((xs - x_lo) / BIN_MM).floor().max(0.0) as usize).min(nbins - 1);
-    let mut bins: Vec<Vec<u32>> = vec![Vec::new(); nbins];
-    for (i, p) in proj.iter().enumerate() {
-        let lo = p.iter().map(|q| q.0).fold(f64::INFINITY, f64::min);
-        let hi = p.iter().map(|q| q.0).fold(f64::NEG_INFINITY, f64::max);
-        for b in bins.iter_mut().take(bin_of(hi) + 1).skip(bin_of(lo)) {
-            b.push(i as u32);
-        }
-    }
-    let covered = |xs: f64, scratch: &mut Vec<(f64, f64)>| {
-        scratch.clear();
-        if xs < x_lo || xs > x_hi {
-            return;
-        }
-        for &ti in &bins[bin_of(xs)] {
-            let p = &proj[ti as usize];
-            let (lo, hi) = (
-                p.iter().map(|q| q.0).fold(f64::INFINITY, f64::min),
-                p.iter().map(|q| q.0).fold(f64::NEG_INFINITY, f64::max),
-            );
-            if xs < lo || xs > hi {
-                continue;
-            }
-            let mut ymin = f64::INFINITY;
-            let mut ymax = f64::NEG_INFINITY;
-            for k in 0..3 {
-                let (a, b) = (p[k], p[(k + 1) % 3]);
-                if (a.0 - xs) * (b.0 - xs) <= 0.0 {
-                    let y = if (b.0 - a.0).abs() < 1e-15 {
-                        a.1.min(b.1)
-                    } else {
-                        a.1 + (b.1 - a.1) * (xs - a.0) / (b.0 - a.0)
-                    };
-                    let y2 = if (b.0 - a.0).abs() < 1e-15 {
-                        a.1.max(b.1)
-                    } else {
-                        y
-                    };
-                    ymin = ymin.min(y);
-                    ymax = ymax.max(y2);
-                }
-            }
-            if ymin <= ymax {
-                scratch.push((ymin, ymax));
-            }
-        }
-    };
-    // The uncovered interval at scan line xs that overlaps (or contains) `want`.
-    let gap_at = |xs: f64, want: (f64, f64), scratch: &mut Vec<(f64, f64)>| -> Option<(f64, f64)> {
-        covered(xs, scratch);
-        scratch.sort_by(|a, b| a.0.total_cmp(&b.0));
-        // Merge and look at the holes between merged intervals.
-        let mut best: Option<(f64, f64)> = None;
-        let mut reach = f64::NEG_INFINITY;
-        for &(lo, hi) in scratch.iter() {
-            if lo > reach && reach > f64::NEG_INFINITY {
-                let hole = (reach, lo);
-                if hole.0 < want.1 && hole.1 > want.0 {
-                    best = Some(match best {
-                        None => hole,
-                        Some(b) => {
-                            if hole.1 - hole.0 > b.1 - b.0 {
-                                hole
-                            } else {
-                                b
-                            }
-                        }
-                    });
-                }
-            }
-            reach = reach.max(hi);
-        }
-        best
-    };
-    let Some(g0) = gap_at(cx, (cy, cy), scratch) else {
+    let x_range = scratch.prepare(x, triangles);
+    let Some(g0) = scratch.gap_at(cx, x_range, (cy, cy)) else {
         return Opening::default();
     };
+    scan_from(g0, cx, |xs, want| scratch.gap_at(xs, x_range, want))
+}
+
+/// Integrates the opening from the gap `g0` at x = `cx` outwards in both directions, with
+/// `gap_at(xs, previous gap)` giving the gap at each scan line.
+fn scan_from(
+    g0: (f64, f64),
+    cx: f64,
+    mut gap_at: impl FnMut(f64, (f64, f64)) -> Option<(f64, f64)>,
+) -> Opening {
     let mut area = 0.0;
     let mut h_lo = g0.0;
     let mut h_hi = g0.1;
@@ -162,7 +258,7 @@ pub fn frontal_opening(
         let mut k = 1usize;
         loop {
             let xs = cx + dir * SCAN_MM * k as f64;
-            match gap_at(xs, prev, scratch) {
+            match gap_at(xs, prev) {
                 Some(g) => {
                     area += 0.5 * ((prev.1 - prev.0) + (g.1 - g.0)) * SCAN_MM;
                     h_lo = h_lo.min(g.0);
@@ -200,6 +296,7 @@ pub struct LipMetricsCalculator {
     triangles: Vec<[usize; 3]>,
     rest_upper_z: f64,
     rest_lower_z: f64,
+    scratch: RefCell<OpeningScratch>,
 }
 
 fn max_z(x: &[Vec3], set: &[usize]) -> f64 {
@@ -229,6 +326,7 @@ impl LipMetricsCalculator {
             lower_lip,
             centre_pairs,
             triangles,
+            scratch: RefCell::default(),
         }
     }
 
@@ -244,7 +342,12 @@ impl LipMetricsCalculator {
 
     /// Metrics at positions `x` (m). `jaw_opening_mm` is left 0; the caller sets it.
     pub fn compute(&self, x: &[Vec3]) -> LipMetrics {
-        let o = frontal_opening(x, &self.triangles, self.centre(x), &mut Vec::new());
+        let o = frontal_opening(
+            x,
+            &self.triangles,
+            self.centre(x),
+            &mut self.scratch.borrow_mut(),
+        );
         LipMetrics {
             upper_protrusion_mm: (max_z(x, &self.upper_lip) - self.rest_upper_z) * 1e3,
             lower_protrusion_mm: (max_z(x, &self.lower_lip) - self.rest_lower_z) * 1e3,
@@ -293,7 +396,7 @@ mod tests {
     fn elliptic_opening_is_measured_exactly() {
         for (a, b) in [(10.0, 3.0), (7.0, 2.5), (13.0, 5.0)] {
             let (x, q) = sheet_with_hole(a, b);
-            let o = frontal_opening(&x, &tris(&q), Vec3::zeros(), &mut Vec::new());
+            let o = frontal_opening(&x, &tris(&q), Vec3::zeros(), &mut OpeningScratch::default());
             let area = std::f64::consts::PI * a * b;
             assert!(
                 (o.width_mm - 2.0 * a).abs() < 0.1,
@@ -327,7 +430,7 @@ mod tests {
             Vec3::new(0.02, -0.01, 0.0),
         ];
         let q = [[0, 1, 2, 3], [4, 5, 1, 0]];
-        let o = frontal_opening(&x, &tris(&q), Vec3::zeros(), &mut Vec::new());
+        let o = frontal_opening(&x, &tris(&q), Vec3::zeros(), &mut OpeningScratch::default());
         assert_eq!(o, Opening::default());
     }
 
@@ -342,5 +445,86 @@ mod tests {
         assert!((r.upper_protrusion_mm - 3.37).abs() < 1e-9);
         assert!((r.lower_protrusion_mm - 3.37).abs() < 1e-9);
         assert!((r.opening_area_mm2 - std::f64::consts::PI * 30.0).abs() < 1.0);
+    }
+
+    /// The definition, by brute force: every triangle is intersected with every scan line.
+    fn reference_opening(x: &[Vec3], triangles: &[[usize; 3]], centre: Vec3) -> Opening {
+        let proj: Vec<[(f64, f64); 3]> = triangles
+            .iter()
+            .map(|t| std::array::from_fn(|k| (x[t[k]].x * 1e3, x[t[k]].y * 1e3)))
+            .collect();
+        let gap_at = |xs: f64, want: (f64, f64)| {
+            let mut iv: Vec<(f64, f64)> = proj
+                .iter()
+                .filter_map(|p| triangle_interval(p, xs))
+                .collect();
+            largest_hole(&mut iv, want, (0.0, 0.0)).0
+        };
+        let (cx, cy) = (centre.x * 1e3, centre.y * 1e3);
+        match gap_at(cx, (cy, cy)) {
+            Some(g0) => scan_from(g0, cx, gap_at),
+            None => Opening::default(),
+        }
+    }
+
+    /// The fast method gives exactly the definition's W, H and A on the model face: at rest,
+    /// under a smooth asymmetric deformation that skews the opening, and after a few dynamic
+    /// steps.
+    #[test]
+    fn fast_opening_matches_the_reference_method_on_a_deformed_face() {
+        use crate::config::{MeshLevel, SimulationConfig};
+        use crate::runner::{COMMUNICATION_STEP, apply_inputs};
+        use crate::simulation::Simulation;
+        let case = crate::scene::experiment(2)
+            .unwrap()
+            .into_iter()
+            .find(|c| c.name == "U3L2")
+            .unwrap();
+        let mut sim = Simulation::new(SimulationConfig {
+            level: MeshLevel::Coarse,
+            scene: case.scene,
+            ..SimulationConfig::default()
+        })
+        .unwrap();
+        let face = sim.face().clone();
+        let triangles = tris(&face.boundary_quads);
+        let rest = face.mesh.nodes.clone();
+        // The mean of all margin-pair midpoints: on the midline, inside the opening.
+        let centre_pairs: Vec<(usize, usize)> = face
+            .upper_margin_nodes
+            .iter()
+            .copied()
+            .zip(face.lower_margin_nodes.iter().copied())
+            .collect();
+        let m =
+            LipMetricsCalculator::new(&rest, vec![], vec![], centre_pairs, &face.boundary_quads);
+        let skewed: Vec<Vec3> = rest
+            .iter()
+            .map(|p| {
+                let s = (p.x / 0.01).sin();
+                p + Vec3::new(
+                    0.1 * p.x + 0.3e-3 * s,
+                    0.6e-3 * s * (p.y / 0.005).cos(),
+                    0.0,
+                )
+            })
+            .collect();
+        let mut postures = vec![rest, skewed];
+        for k in 0..6 {
+            apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
+            sim.advance(COMMUNICATION_STEP).unwrap();
+        }
+        postures.push(sim.positions().to_vec());
+        let mut scratch = OpeningScratch::default();
+        for (i, x) in postures.iter().enumerate() {
+            let c = m.centre(x);
+            let fast = frontal_opening(x, &triangles, c, &mut scratch);
+            let reference = reference_opening(x, &triangles, c);
+            assert!(
+                fast.area_mm2 > 1.0,
+                "posture {i}: the mouth is open ({fast:?})"
+            );
+            assert_eq!(fast, reference, "posture {i}");
+        }
     }
 }
