@@ -18,6 +18,8 @@
 use crate::material::{FibreState, TissueMaterial};
 use crate::mesh::HEX_NODE_COORDS;
 use crate::{Mat3, Vec3};
+use faer::linalg::matmul::matmul;
+use faer::{Accum, MatMut, MatRef, Par};
 
 /// Gauss points of the 2×2×2 rule: (ξ, η, ζ) = ±1/√3, all weights 1.
 pub fn gauss_points() -> [[f64; 3]; 8] {
@@ -137,6 +139,14 @@ pub struct ElementOutput {
     pub min_det_f: f64,
     /// Mean dilatation Θ = v/V.
     pub theta: f64,
+    /// Scratch of the tangent: B_g and w ℂ_g B_g stacked over the Gauss points (see
+    /// [`evaluate`]); kept here so that an evaluation neither allocates nor clears them.
+    stacked_b: [f64; 48 * 24],
+    stacked_cb: [f64; 48 * 24],
+    /// Spatial gradients g (row g: g_a of Gauss point g, 8×24), p w J g, and Gᵀ (p w J G).
+    stacked_g: [f64; 8 * 24],
+    stacked_pg: [f64; 8 * 24],
+    pressure: [f64; 576],
 }
 
 impl Default for ElementOutput {
@@ -147,6 +157,11 @@ impl Default for ElementOutput {
             energy: 0.0,
             min_det_f: 1.0,
             theta: 1.0,
+            stacked_b: [0.0; 48 * 24],
+            stacked_cb: [0.0; 48 * 24],
+            stacked_g: [0.0; 8 * 24],
+            stacked_pg: [0.0; 8 * 24],
+            pressure: [0.0; 576],
         }
     }
 }
@@ -191,11 +206,14 @@ pub fn evaluate(
     let (u, p, dp) = tissue.volumetric(theta);
 
     out.force = [0.0; 24];
-    if want_tangent {
-        out.tangent = [0.0; 576];
-    }
     let mut dv = [0.0; 24];
     let mut energy = vol0 * u;
+    // Stacked over the Gauss points (column-major, row 6g + k): the strain-displacement rows
+    // B_g (6×24) and w ℂ_g B_g, so that the material part of the tangent is one product
+    // Σ_g B_gᵀ w ℂ_g B_g = Bᵀ (wℂB) (a 24×48 by 48×24 matrix product, SIMD in faer).
+    let (bs, cbs) = (&mut out.stacked_b, &mut out.stacked_cb);
+    // Per Gauss point: w (∇_X N_a · S ∇_X N_b) and p w J g_a (the geometric and pressure terms).
+    let mut geo = [0.0; 64];
 
     for g in 0..8 {
         let f = &fs[g];
@@ -204,17 +222,18 @@ pub fn evaluate(
         let r = tissue.response(&c, fibre, false, want_tangent);
         energy += w * r.energy;
         let gr = &geom.grad[g];
-        // B_a (6×3): δE (engineering shears) = B_a δx_a.
-        let mut b = [[[0.0; 3]; 6]; 8];
+        // B_a (6×3): δE (engineering shears) = B_a δx_a, at bs[(6g + k) + 48 (3a + i)].
+        let mut b = [[0.0; 6]; 24];
         for a in 0..8 {
             let ga = &gr[a];
             for i in 0..3 {
-                b[a][0][i] = f[(i, 0)] * ga[0];
-                b[a][1][i] = f[(i, 1)] * ga[1];
-                b[a][2][i] = f[(i, 2)] * ga[2];
-                b[a][3][i] = f[(i, 0)] * ga[1] + f[(i, 1)] * ga[0];
-                b[a][4][i] = f[(i, 1)] * ga[2] + f[(i, 2)] * ga[1];
-                b[a][5][i] = f[(i, 0)] * ga[2] + f[(i, 2)] * ga[0];
+                let col = &mut b[3 * a + i];
+                col[0] = f[(i, 0)] * ga[0];
+                col[1] = f[(i, 1)] * ga[1];
+                col[2] = f[(i, 2)] * ga[2];
+                col[3] = f[(i, 0)] * ga[1] + f[(i, 1)] * ga[0];
+                col[4] = f[(i, 1)] * ga[2] + f[(i, 2)] * ga[1];
+                col[5] = f[(i, 0)] * ga[2] + f[(i, 2)] * ga[0];
             }
         }
         let s = &r.stress;
@@ -233,48 +252,39 @@ pub fn evaluate(
         for a in 0..8 {
             gs[a] = finv_t * gr[a];
             for i in 0..3 {
+                let col = &b[3 * a + i];
                 let mut fi = 0.0;
                 for k in 0..6 {
-                    fi += b[a][k][i] * sv[k];
+                    fi += col[k] * sv[k];
                 }
                 out.force[3 * a + i] += w * fi;
                 dv[3 * a + i] += wj * gs[a][i];
             }
         }
         if want_tangent {
-            // ℂB_b (6×3) per node, scaled by w.
-            let mut cb = [[[0.0; 3]; 6]; 8];
-            for bn in 0..8 {
+            let t = &r.tangent;
+            for (p, col) in b.iter().enumerate() {
+                let base = 48 * p + 6 * g;
+                bs[base..base + 6].copy_from_slice(col);
                 for k in 0..6 {
-                    for j in 0..3 {
-                        let mut acc = 0.0;
-                        for l in 0..6 {
-                            acc += r.tangent[k][l] * b[bn][l][j];
-                        }
-                        cb[bn][k][j] = w * acc;
+                    let mut acc = 0.0;
+                    for l in 0..6 {
+                        acc += t[k][l] * col[l];
                     }
+                    cbs[base + k] = w * acc;
                 }
             }
             let sg: [Vec3; 8] = std::array::from_fn(|bn| s * gr[bn]);
-            let pwj = p * wj;
             for a in 0..8 {
                 for bn in a..8 {
-                    let geo = w * gr[a].dot(&sg[bn]);
-                    for i in 0..3 {
-                        let row = (3 * a + i) * 24 + 3 * bn;
-                        for j in 0..3 {
-                            let mut m = 0.0;
-                            for k in 0..6 {
-                                m += b[a][k][i] * cb[bn][k][j];
-                            }
-                            if i == j {
-                                m += geo;
-                            }
-                            // p ∂²v: J (g_ai g_bj − g_aj g_bi).
-                            m += pwj * (gs[a][i] * gs[bn][j] - gs[a][j] * gs[bn][i]);
-                            out.tangent[row + j] += m;
-                        }
-                    }
+                    geo[a * 8 + bn] += w * gr[a].dot(&sg[bn]);
+                }
+            }
+            let pwj = p * wj;
+            for a in 0..8 {
+                for i in 0..3 {
+                    out.stacked_g[g + 8 * (3 * a + i)] = gs[a][i];
+                    out.stacked_pg[g + 8 * (3 * a + i)] = pwj * gs[a][i];
                 }
             }
         }
@@ -283,11 +293,28 @@ pub fn evaluate(
         out.force[k] += p * d;
     }
     if want_tangent {
+        // The product is symmetric, so its column-major result is the row-major tangent.
+        transpose_times(&mut out.tangent, &out.stacked_b, &out.stacked_cb);
+        // P = Σ_g p w J g ⊗ g; the p ∂²v term of block (a, b) is P_(ai)(bj) − P_(aj)(bi).
+        transpose_times(&mut out.pressure, &out.stacked_g, &out.stacked_pg);
+        let pm = &out.pressure;
         let c = dp / vol0;
-        for r in 0..24 {
-            let a = r / 3;
-            for col in (3 * a)..24 {
-                out.tangent[r * 24 + col] += c * dv[r] * dv[col];
+        for a in 0..8 {
+            for bn in a..8 {
+                let gab = geo[a * 8 + bn];
+                for i in 0..3 {
+                    let row = (3 * a + i) * 24 + 3 * bn;
+                    for j in 0..3 {
+                        // Geometric term, p ∂²v: J (g_ai g_bj − g_aj g_bi), and U''/V ∂v ⊗ ∂v.
+                        let mut m = if i == j {
+                            gab
+                        } else {
+                            pm[(3 * a + i) * 24 + 3 * bn + j] - pm[(3 * a + j) * 24 + 3 * bn + i]
+                        };
+                        m += c * dv[3 * a + i] * dv[3 * bn + j];
+                        out.tangent[row + j] += m;
+                    }
+                }
             }
         }
         // Mirror the upper block triangle (node pairs b ≥ a) into the lower one.
@@ -301,6 +328,19 @@ pub fn evaluate(
     out.min_det_f = min_det;
     out.theta = theta;
     Ok(())
+}
+
+/// dst (24×24, column-major) = aᵀ b for column-major a, b with 24 columns and equal row counts.
+fn transpose_times(dst: &mut [f64; 576], a: &[f64], b: &[f64]) {
+    let rows = a.len() / 24;
+    matmul(
+        MatMut::from_column_major_slice_mut(dst, 24, 24),
+        Accum::Replace,
+        MatRef::from_column_major_slice(a, rows, 24).transpose(),
+        MatRef::from_column_major_slice(b, rows, 24),
+        1.0,
+        Par::Seq,
+    );
 }
 
 /// Consistent mass of one element as 8×8 scalars m_ab = ρ ∫ N_a N_b dV (kg), row-major; the

@@ -74,7 +74,11 @@ impl Model {
         let mut report = StepReport::default();
         match self.substep(h, 1.0 / h, 0.0, 0, &mut report) {
             Ok(()) => {
-                let (min_det, max_dv) = self.check_inversion()?;
+                // The linearly implicit attempt has just checked the accepted positions.
+                let (min_det, max_dv) = match self.last_inversion_check.take() {
+                    Some(v) => v,
+                    None => self.check_inversion()?,
+                };
                 report.min_det_f = min_det;
                 report.max_volume_change = max_dv;
                 report.dropped_hessian_blocks = self.dropped;
@@ -141,6 +145,7 @@ impl Model {
 
     /// One backward-Euler attempt from (xₙ, vₙ, qₙ, q̇ₙ); accepts it on success.
     fn attempt(&mut self, h: f64, theta: f64, report: &mut StepReport) -> Result<(), StepError> {
+        self.last_inversion_check = None;
         self.x.copy_from_slice(&self.x_n);
         self.q.copy_from_slice(&self.q_n);
         // Prescribed positions at the end of this sub-step, interpolated from the step start.
@@ -162,7 +167,7 @@ impl Model {
                         what: "positions".into(),
                     });
                 }
-                self.check_inversion()?;
+                self.last_inversion_check = Some(self.check_inversion()?);
                 report.relative_residual = 0.0;
             }
             IntegrationMode::FullNewton => {

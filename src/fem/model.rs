@@ -325,6 +325,8 @@ pub struct Model {
     pub(crate) assemblies: usize,
     /// Positions at the previous accepted static load level (secant predictor).
     pub(crate) x_prev: Vec<Vec3>,
+    /// (min det F, max |Θ − 1|) of the last accepted linearly implicit attempt's positions.
+    pub(crate) last_inversion_check: Option<(f64, f64)>,
 }
 
 fn finite3(v: &Vec3) -> bool {
@@ -716,6 +718,7 @@ impl Model {
             force_scale: 0.0,
             assemblies: 0,
             x_prev: Vec::new(),
+            last_inversion_check: None,
         };
         let vol: f64 = model.geometry.iter().map(|g| g.volume).sum();
         let mu = model
