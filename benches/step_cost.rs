@@ -10,8 +10,9 @@
 //!    of 5 ms to leave the rest state, then `n` timed steps of 5 ms. Per step: the median wall time, and the stage split from the
 //!    differences of [`StageCounters`] (assemble, factorise, solve, contact, metrics; "other" is the
 //!    remainder: Newton bookkeeping, state copies, checks) as means per step.
-//! 2. The whole default experiment-2 `U3L2` run (level 1, 500 ms, paper ramp) through
-//!    [`lipjaw::runner::run_case`]: median of 3.
+//! 2. The whole experiment-2 `U3L2` run (500 ms, paper ramp) through
+//!    [`lipjaw::runner::run_case`] at level 0 (goal: under 0.5 s, faster than real time) and
+//!    level 1, the default (goal: at most 2 s): median of 3.
 //! 3. Growth: least squares of ln(cost per step) against ln(DOFs) over the levels, cost ∝ DOFs^p.
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
@@ -178,23 +179,29 @@ fn main() {
         println!("  {name:>9}: p = {:.2}", fit(&x, &ys).0);
     }
 
-    // Whole default run: experiment 2, U3L2, level 1, 500 ms.
+    // Whole runs: experiment 2, U3L2, 500 ms, at the coarsest and the default level.
     let case = u3l2();
     let reps = if quick { 1 } else { 3 };
-    let mut walls: Vec<f64> = (0..reps)
-        .map(|_| {
-            let t = Instant::now();
-            let r = run_case(&SimulationConfig::default(), &case, COMMUNICATION_STEP)
-                .expect("default U3L2 run");
-            std::hint::black_box(r.metrics);
-            t.elapsed().as_secs_f64()
-        })
-        .collect();
-    let all = walls.clone();
-    let m = median(&mut walls);
-    println!(
-        "\nwhole run, experiment 2 U3L2, level 1 (default), 500 ms: median of {reps} = {m:.2} s \
-         (runs {all:.2?} s); real-time factor {:.1}× slower than real time; goal ≤ 2 s",
-        m / case.duration
-    );
+    for (level, goal) in [(MeshLevel::Coarse, 0.5), (MeshLevel::Default, 2.0)] {
+        let cfg = SimulationConfig {
+            level,
+            ..SimulationConfig::default()
+        };
+        let mut walls: Vec<f64> = (0..reps)
+            .map(|_| {
+                let t = Instant::now();
+                let r = run_case(&cfg, &case, COMMUNICATION_STEP).expect("U3L2 run");
+                std::hint::black_box(r.metrics);
+                t.elapsed().as_secs_f64()
+            })
+            .collect();
+        let all = walls.clone();
+        let m = median(&mut walls);
+        println!(
+            "\nwhole run, experiment 2 U3L2, level {}, 500 ms: median of {reps} = {m:.2} s \
+             (runs {all:.2?} s); {:.2}× real time; goal < {goal} s",
+            level as usize,
+            m / case.duration
+        );
+    }
 }
