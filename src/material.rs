@@ -318,7 +318,7 @@ impl TissueMaterial {
             a0 = fs.a0;
             let i4 = (c * a0).dot(&a0);
             let s4 = i4.sqrt();
-            let t16 = t13.sqrt();
+            let t16 = i3.powf(-1.0 / 6.0);
             let lam = s4 * t16; // λ̄
             let (wf, f, df) = fs.law.fibre_energy(lam, fs.activation);
             energy += wf;
@@ -354,27 +354,20 @@ impl TissueMaterial {
                     dv[k][v] = di[k][(i, jj)];
                 }
             }
-            // Σ_xy Ψ_xy dv_x ⊗ dv_y through pq = Ψ dv (pp is symmetric, so is ℂ: upper half, mirrored).
-            let mut pq = [[0.0; 6]; 4];
-            for x in 0..4 {
-                for b in 0..6 {
-                    pq[x][b] = (0..4).map(|y| pp[x][y] * dv[y][b]).sum();
-                }
-            }
-            let delta = |r: usize, q: usize| if r == q { 1.0 } else { 0.0 };
-            let p3 = p[2] * i3;
             for (a, &(i, jj)) in VOIGT.iter().enumerate() {
-                for (b, &(k, l)) in VOIGT.iter().enumerate().skip(a) {
+                for (b, &(k, l)) in VOIGT.iter().enumerate() {
                     let mut s = 0.0;
                     for x in 0..4 {
-                        s += dv[x][a] * pq[x][b];
+                        for y in 0..4 {
+                            s += pp[x][y] * dv[x][a] * dv[y][b];
+                        }
                     }
+                    let delta = |r: usize, q: usize| if r == q { 1.0 } else { 0.0 };
                     let sym_id = 0.5 * (delta(i, k) * delta(jj, l) + delta(i, l) * delta(jj, k));
                     s += p[1] * (delta(i, jj) * delta(k, l) - sym_id);
                     let odot = 0.5 * (cinv[(i, k)] * cinv[(jj, l)] + cinv[(i, l)] * cinv[(jj, k)]);
-                    s += p3 * (cinv[(i, jj)] * cinv[(k, l)] - odot);
+                    s += p[2] * i3 * (cinv[(i, jj)] * cinv[(k, l)] - odot);
                     tangent[a][b] = 4.0 * s;
-                    tangent[b][a] = 4.0 * s;
                 }
             }
         }
