@@ -245,51 +245,6 @@ fn coupled_model_steps_and_restores_bit_exactly() {
     assert!(c.factorizations > 0 && c.dofs == m.dofs() && c.assemble_s > 0.0);
 }
 
-/// Within one `advance` of several internal steps the solves after the first are preconditioned
-/// conjugate gradients on the held factor; they give the fresh factorisation's result (each
-/// `step` call factorises anew) to round-off, in both modes.
-#[test]
-fn factor_reuse_within_a_call_matches_fresh_factorisations() {
-    for mode in [
-        IntegrationMode::LinearlyImplicit,
-        IntegrationMode::FullNewton,
-    ] {
-        let make = || {
-            let mut m = coupled_model(MassKind::Lumped);
-            m.set_settings(SolverSettings {
-                mode,
-                step_size: 0.001,
-                ..*m.settings()
-            })
-            .unwrap();
-            m
-        };
-        let (mut reused, mut fresh) = (make(), make());
-        let r = reused.advance(0.01).unwrap();
-        for _ in 0..10 {
-            fresh.step(0.001).unwrap();
-        }
-        let c = reused.counters();
-        assert!(
-            c.factorizations < r.newton_iterations,
-            "{mode:?}: {} factorisations for {} solves: the factor was not reused",
-            c.factorizations,
-            r.newton_iterations
-        );
-        let dx = reused
-            .positions()
-            .iter()
-            .zip(fresh.positions())
-            .map(|(a, b)| (a - b).amax())
-            .fold(0.0, f64::max);
-        let dq = (reused.body_coordinates(0)[1] - fresh.body_coordinates(0)[1]).abs();
-        assert!(
-            dx < 1e-12 && dq < 1e-12,
-            "{mode:?}: |dx| {dx:e} m, |dq| {dq:e}"
-        );
-    }
-}
-
 #[test]
 fn bad_input_is_rejected_with_names() {
     // Inverted reference element.

@@ -44,9 +44,8 @@ impl Model {
             .max(1.0) as usize;
         let h = dt / n as f64;
         let mut total = StepReport::default();
-        self.reuse_factor = false;
         for _ in 0..n {
-            let r = self.step_within_call(h)?;
+            let r = self.step(h)?;
             total.steps += r.steps;
             total.rejected += r.rejected;
             total.newton_iterations += r.newton_iterations;
@@ -61,13 +60,6 @@ impl Model {
     /// One backward-Euler step of size `h` (s), in the mode of [`Model::settings`]. On failure
     /// (after the deepest halving) the model is restored exactly to its state before the call.
     pub fn step(&mut self, h: f64) -> Result<StepReport, StepError> {
-        self.reuse_factor = false;
-        self.step_within_call(h)
-    }
-
-    /// [`Model::step`] within a public call: the factor of an earlier step of the same call may
-    /// precondition this step's solves.
-    fn step_within_call(&mut self, h: f64) -> Result<StepReport, StepError> {
         if !(h > 0.0 && h.is_finite()) {
             return Err(StepError::Input {
                 what: format!("step size {h}"),
@@ -286,7 +278,6 @@ impl Model {
         ramp: &mut dyn FnMut(&mut Model, f64) -> Result<(), StepError>,
     ) -> Result<StepReport, StepError> {
         let n = load_steps.max(1);
-        self.reuse_factor = false;
         let mut report = StepReport::default();
         let base = 1.0 / n as f64;
         let mut dl = base;

@@ -107,11 +107,6 @@ impl SymmetricSolver {
         self.row_idx.len()
     }
 
-    /// The kind of the last numeric factorisation (None before the first or after a failure).
-    pub fn kind(&self) -> Option<FactorKind> {
-        self.kind
-    }
-
     /// Numeric factorisation of the matrix with these values (same order as `row_idx`).
     pub fn factorize(&mut self, values: &[f64]) -> Result<FactorKind, LinearSolveError> {
         let a = SparseColMatRef::new(

@@ -18,7 +18,7 @@
 
 use super::error::{ModelError, StepError};
 use super::hex8::{self, ElementError, ElementGeometry, ElementOutput};
-use super::linsolve::{FactorKind, SymmetricSolver};
+use super::linsolve::SymmetricSolver;
 use crate::config::{MassKind, SolverSettings};
 use crate::fem::contributor::{ForceContributor, GradientSink};
 use crate::material::{FibreState, MuscleMaterial, TissueMaterial};
@@ -327,24 +327,7 @@ pub struct Model {
     pub(crate) x_prev: Vec<Vec3>,
     /// (min det F, max |Θ − 1|) of the last accepted linearly implicit attempt's positions.
     pub(crate) last_inversion_check: Option<(f64, f64)>,
-    /// The held Cholesky factor may precondition the next solves. Cleared when a public solution
-    /// procedure (`advance`, `step`, `solve_static`) starts, so that its result depends only on
-    /// the model's state (a restored state continues bit for bit), and set by a factorisation.
-    pub(crate) reuse_factor: bool,
-    /// Solves preconditioned with the held factor since it was computed.
-    pub(crate) factor_uses: usize,
-    /// Conjugate-gradient vectors r, z, p, q.
-    pub(crate) cg: [Vec<f64>; 4],
 }
-
-/// Largest number of solves preconditioned with one factor before a fresh factorisation.
-const MAX_FACTOR_REUSE: usize = 32;
-/// Conjugate gradients stop when ‖P⁻¹ r‖∞ ≤ this × ‖Δ‖∞.
-const CG_TOLERANCE: f64 = 1e-10;
-/// Iteration limit of the preconditioned conjugate gradients before refactorising.
-const CG_MAX_ITERATIONS: usize = 8;
-/// Each iteration must shrink ‖P⁻¹ r‖∞ at least by this factor, else refactorise.
-const CG_MIN_CONTRACTION: f64 = 0.25;
 
 fn finite3(v: &Vec3) -> bool {
     v.iter().all(|c| c.is_finite())
@@ -736,9 +719,6 @@ impl Model {
             assemblies: 0,
             x_prev: Vec::new(),
             last_inversion_check: None,
-            reuse_factor: false,
-            factor_uses: 0,
-            cg: std::array::from_fn(|_| vec![0.0; n_dofs]),
         };
         let vol: f64 = model.geometry.iter().map(|g| g.volume).sum();
         let mu = model
@@ -1451,7 +1431,18 @@ impl Model {
             for (t, n) in self.u_tmp.iter_mut().zip(&self.u_n) {
                 *t = (*t - n) * self.beta * inv_h;
             }
-            symmetric_mul_add(&self.map, &self.kvals, &self.u_tmp, &mut self.residual);
+            let (cp, ri) = (&self.map.col_ptr, &self.map.row_idx);
+            for c in 0..self.map.n_dofs {
+                let uc = self.u_tmp[c];
+                for k in cp[c]..cp[c + 1] {
+                    let r = ri[k];
+                    let kv = self.kvals[k];
+                    self.residual[r] += kv * uc;
+                    if r != c {
+                        self.residual[c] += kv * self.u_tmp[r];
+                    }
+                }
+            }
         }
         self.energy = energy;
         self.max_volume_change = max_dv;
@@ -1475,22 +1466,8 @@ impl Model {
         self.residual.iter().map(|r| r * r).sum::<f64>().sqrt()
     }
 
-    /// Solves A Δ = −R into `delta`: by conjugate gradients preconditioned with the last Cholesky
-    /// factor when one may be reused (see [`Model::reuse_factor`]) and they converge quickly,
-    /// else by a fresh factorisation (LLᵀ, or LDLᵀ for an indefinite matrix).
+    /// Factorises the assembled matrix and solves A Δ = −R into `delta`.
     pub(crate) fn solve_newton_direction(&mut self) -> Result<(), StepError> {
-        if self.reuse_factor
-            && self.factor_uses < MAX_FACTOR_REUSE
-            && self.solver.kind() == Some(FactorKind::Llt)
-        {
-            let t0 = Instant::now();
-            let ok = self.preconditioned_cg();
-            self.counters.solve_s += t0.elapsed().as_secs_f64();
-            if ok {
-                self.factor_uses += 1;
-                return Ok(());
-            }
-        }
         let t0 = Instant::now();
         self.solver
             .factorize(&self.values)
@@ -1498,75 +1475,12 @@ impl Model {
         self.counters.factorizations += 1;
         let t1 = Instant::now();
         self.counters.factorize_s += (t1 - t0).as_secs_f64();
-        self.reuse_factor = true;
-        self.factor_uses = 0;
         for (d, r) in self.delta.iter_mut().zip(&self.residual) {
             *d = -r;
         }
         let res = self.solver.solve_in_place(&mut self.delta);
         self.counters.solve_s += t1.elapsed().as_secs_f64();
         res.map_err(StepError::Linear)
-    }
-
-    /// Conjugate gradients on A Δ = −R (the assembled `values`) preconditioned with the held
-    /// Cholesky factor P of an earlier matrix. Stops when the preconditioned residual
-    /// z = P⁻¹ r, which estimates the error of Δ while P is close to A, is below
-    /// [`CG_TOLERANCE`] ‖Δ‖∞, and then adds it. Returns false (Δ undefined) when P is not close
-    /// enough: slow contraction, more than [`CG_MAX_ITERATIONS`], a non-positive curvature or a
-    /// non-finite value.
-    fn preconditioned_cg(&mut self) -> bool {
-        let [r, z, p, q] = &mut self.cg;
-        let x = &mut self.delta;
-        for (x, res) in x.iter_mut().zip(&self.residual) {
-            *x = -res;
-        }
-        r.copy_from_slice(x);
-        if self.solver.solve_in_place(x).is_err() {
-            return false;
-        }
-        q.iter_mut().for_each(|v| *v = 0.0);
-        symmetric_mul_add(&self.map, &self.values, x, q);
-        for (r, q) in r.iter_mut().zip(q.iter()) {
-            *r -= q;
-        }
-        let mut z_prev = f64::INFINITY;
-        let dot = |a: &[f64], b: &[f64]| a.iter().zip(b).map(|(a, b)| a * b).sum::<f64>();
-        let mut rz = 0.0;
-        for it in 0..=CG_MAX_ITERATIONS {
-            z.copy_from_slice(r);
-            if self.solver.solve_in_place(z).is_err() {
-                return false;
-            }
-            let zn = max_abs(z);
-            if zn <= CG_TOLERANCE * max_abs(x) {
-                for (x, z) in x.iter_mut().zip(z.iter()) {
-                    *x += z;
-                }
-                return x.iter().all(|v| v.is_finite());
-            }
-            if it == CG_MAX_ITERATIONS || !(zn < CG_MIN_CONTRACTION * z_prev) {
-                return false;
-            }
-            z_prev = zn;
-            let rz_new = dot(r, z);
-            let beta = if it == 0 { 0.0 } else { rz_new / rz };
-            rz = rz_new;
-            for (p, z) in p.iter_mut().zip(z.iter()) {
-                *p = z + beta * *p;
-            }
-            q.iter_mut().for_each(|v| *v = 0.0);
-            symmetric_mul_add(&self.map, &self.values, p, q);
-            let pq = dot(p, q);
-            if !(pq > 0.0 && pq.is_finite()) {
-                return false;
-            }
-            let alpha = rz / pq;
-            for ((x, r), (p, q)) in x.iter_mut().zip(r.iter_mut()).zip(p.iter().zip(q.iter())) {
-                *x += alpha * p;
-                *r -= alpha * q;
-            }
-        }
-        false
     }
 
     /// x = x_iter + s Δ, q = q_iter + s Δ_q; attached nodes follow.
@@ -1617,26 +1531,6 @@ impl Model {
         }
         Ok((min_det, max_dv))
     }
-}
-
-/// y += A x for the symmetric matrix A whose lower triangle `values` is stored in `map`'s pattern.
-fn symmetric_mul_add(map: &DofMap, values: &[f64], x: &[f64], y: &mut [f64]) {
-    let (cp, ri) = (&map.col_ptr, &map.row_idx);
-    for c in 0..map.n_dofs {
-        let xc = x[c];
-        for k in cp[c]..cp[c + 1] {
-            let r = ri[k];
-            let v = values[k];
-            y[r] += v * xc;
-            if r != c {
-                y[c] += v * x[r];
-            }
-        }
-    }
-}
-
-fn max_abs(v: &[f64]) -> f64 {
-    v.iter().fold(0.0, |m, x| m.max(x.abs()))
 }
 
 /// Writes the reduced unknowns of (x, q) into `out`.
