@@ -66,6 +66,12 @@ pub struct AnatomyParams {
     /// unchanged (H 14.7 mm at 10 mm jaw opening, level 1): the lower lip follows the jaw through
     /// the chin skin and the lateral rim, not through the deep attachment.
     pub mandible_attachment_depth_mm: f64,
+    /// Exponent p of the canonical OO fibre loop, the superellipse |u/a|^p + |v/b|^p = 1 through
+    /// the middle of the rings (dimensionless; not a length). 2 is an ellipse, whose fibres curve
+    /// along the whole lip (a purse string: tension × curvature pulls the lips towards the
+    /// opening); larger values square the loop off like the rectangular ring bands, with the
+    /// curvature concentrated at the mouth corners. Default 4.
+    pub oo_loop_exponent: f64,
 }
 
 impl Default for AnatomyParams {
@@ -88,6 +94,7 @@ impl Default for AnatomyParams {
             face_bottom_mm: 30.0,
             rest_opening_width_mm: 30.0,
             mandible_attachment_depth_mm: 17.0,
+            oo_loop_exponent: 4.0,
         }
     }
 }
@@ -145,6 +152,10 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
     ),
 ];
 
+/// Admissible range of [`AnatomyParams::oo_loop_exponent`] (dimensionless, so not in
+/// [`ANATOMY_RANGES`], whose entries are lengths in mm).
+pub const OO_LOOP_EXPONENT_RANGE: (f64, f64) = (1.5, 10.0);
+
 impl AnatomyParams {
     /// The parameter an [`ANATOMY_RANGES`] name (the FMU's `anatomy.<name>`) refers to.
     pub fn field_mut(&mut self, name: &str) -> Option<&mut f64> {
@@ -166,6 +177,7 @@ impl AnatomyParams {
             "faceBottom" => &mut self.face_bottom_mm,
             "restOpeningWidth" => &mut self.rest_opening_width_mm,
             "mandibleAttachmentDepth" => &mut self.mandible_attachment_depth_mm,
+            "ooLoopExponent" => &mut self.oo_loop_exponent,
             _ => return None,
         })
     }
@@ -182,6 +194,17 @@ impl AnatomyParams {
                     expected: format!("a finite value in [{lo}, {hi}] mm"),
                 });
             }
+        }
+        let p = self.oo_loop_exponent;
+        if !p.is_finite() || !(OO_LOOP_EXPONENT_RANGE.0..=OO_LOOP_EXPONENT_RANGE.1).contains(&p) {
+            return Err(AnatomyError {
+                parameter: "ooLoopExponent",
+                value: p,
+                expected: format!(
+                    "a finite value in [{}, {}]",
+                    OO_LOOP_EXPONENT_RANGE.0, OO_LOOP_EXPONENT_RANGE.1
+                ),
+            });
         }
         let rings = 4.0 * self.oo_ring_width_mm;
         if self.face_top_mm < rings + 2.0 {
@@ -274,5 +297,8 @@ mod tests {
             a.validate().unwrap_err().parameter,
             "mandibleAttachmentDepth"
         );
+        let mut a = AnatomyParams::default();
+        *a.field_mut("ooLoopExponent").unwrap() = 1.0;
+        assert_eq!(a.validate().unwrap_err().parameter, "ooLoopExponent");
     }
 }

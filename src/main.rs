@@ -10,6 +10,7 @@ use std::process::ExitCode;
 const USAGE: &str = "usage:
   lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--case NAME] [--json]
                    [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
+                  [--force-length] [--passive-unscaled]
                    [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
@@ -83,7 +84,8 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
     o
 }
 
-/// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--bulk-modulus X`.
+/// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--bulk-modulus X`, `--force-length`,
+/// `--passive-unscaled`.
 fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), String> {
     use lipjaw::config::IntegrationMode;
     if args.iter().any(|a| a == "--full-newton") {
@@ -109,6 +111,12 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
             .ok_or_else(|| format!("--anatomy {kv}: expected name=value"))?;
         let v: f64 = v.parse().map_err(|e| format!("--anatomy {kv}: {e}"))?;
         set_anatomy(&mut cfg.anatomy, k, v)?;
+    }
+    if args.iter().any(|a| a == "--force-length") {
+        cfg.materials.muscle.force_length = true;
+    }
+    if args.iter().any(|a| a == "--passive-unscaled") {
+        cfg.materials.muscle.scale_passive_by_sigma_max = false;
     }
     if let Some(s) = flag(args, "--bulk-modulus") {
         cfg.materials.tissue.bulk_modulus = s
@@ -146,11 +154,25 @@ fn reproduce(args: &[String]) -> Result<(), String> {
             run_case(&base, c, COMMUNICATION_STEP).map_err(|e| format!("case {}: {e}", c.name))?;
         results.push(r);
     }
+    let named: Vec<(String, lipjaw::metrics::LipMetrics)> = results
+        .iter()
+        .map(|r| (r.name.clone(), r.metrics))
+        .collect();
+    // Experiment 2's comparison with single layers needs experiment 1 and is left out here.
+    let findings = match n {
+        1 => lipjaw::findings::experiment1(&named),
+        2 => lipjaw::findings::experiment2(&named, &[]),
+        _ => lipjaw::findings::experiment3(&named),
+    };
     if json {
         let out = serde_json::json!({
             "experiment": n,
             "level": level as i64,
             "cases": results.iter().map(|r| case_json(n, r)).collect::<Vec<_>>(),
+            "findings": findings
+                .iter()
+                .map(|f| serde_json::json!({"id": f.id, "holds": f.holds, "detail": f.detail}))
+                .collect::<Vec<_>>(),
         });
         println!("{out}");
         return Ok(());
@@ -184,15 +206,6 @@ fn reproduce(args: &[String]) -> Result<(), String> {
         print!(" | {:>20.2}", (s / results.len() as f64).sqrt());
     }
     println!();
-    let named: Vec<(String, lipjaw::metrics::LipMetrics)> = results
-        .iter()
-        .map(|r| (r.name.clone(), r.metrics))
-        .collect();
-    let findings = match n {
-        1 => lipjaw::findings::experiment1(&named),
-        2 => lipjaw::findings::experiment2(&named, &[]),
-        _ => lipjaw::findings::experiment3(&named),
-    };
     println!("Findings:");
     for f in findings {
         println!(

@@ -12,11 +12,12 @@ use crate::anatomy::AnatomyParams;
 use crate::scene::OoSet;
 
 /// The canonical OO loop in (u, v) mm: a superellipse through the middle of ring 2–3 (radius two
-/// ring widths from the opening), counter-clockwise seen from the front.
+/// ring widths from the opening), counter-clockwise seen from the front; its exponent is
+/// [`AnatomyParams::oo_loop_exponent`].
 pub fn canonical_oo_loop(a: &AnatomyParams, segments: usize) -> Vec<(f64, f64)> {
     let hu = 0.5 * a.mouth_width_mm + 2.0 * a.oo_ring_width_mm;
     let hv = 2.0 * a.oo_ring_width_mm;
-    let p = 4.0; // superellipse exponent: boxy like the rings
+    let p = a.oo_loop_exponent;
     (0..segments)
         .map(|i| {
             let t = 2.0 * std::f64::consts::PI * i as f64 / segments as f64;
