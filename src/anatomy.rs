@@ -64,13 +64,25 @@ pub struct AnatomyParams {
     /// that slides on the lower incisors and gums. The default equals `lower_lip_height_mm`.
     /// Measured: moving it towards the chin (22 or 27 mm) leaves experiment 3's lip opening
     /// unchanged (H 14.7 mm at 10 mm jaw opening, level 1): the lower lip follows the jaw through
-    /// the chin skin and the lateral rim, not through the deep attachment.
+    /// the chin skin and the lateral rim, not through the deep attachment. With the patch
+    /// extended to the chin as well (`face_bottom_mm` 40–45 with the attachment at 27–43 mm) the
+    /// chin tissue is long enough to stretch and the lower lip follows the jaw less (H 15.1 →
+    /// 12.4–13.1 mm at 10 mm jaw opening, level 0), but with the jaw at rest the lips then open
+    /// more (upper 3 + lower 2 leaves the rounding range) and the deep-largest order of experiment
+    /// 1 breaks; not adopted (README, "Experiment 3: the lower lip follows the jaw").
     pub mandible_attachment_depth_mm: f64,
     /// Exponent p of the canonical OO fibre loop, the superellipse |u/a|^p + |v/b|^p = 1 through
     /// the middle of the rings (dimensionless; not a length). 2 is an ellipse, whose fibres curve
     /// along the whole lip (a purse string: tension × curvature pulls the lips towards the
     /// opening); larger values square the loop off like the rectangular ring bands, with the
     /// curvature concentrated at the mouth corners. Default 4.
+    ///
+    /// Measured (README, "Experiment 3: the lower lip follows the jaw"): the purse string is real
+    /// but weak against the jaw. At 2 the lips close more with the jaw at rest (upper 3 + lower 2:
+    /// A 28 → 10 mm², out of the rounding range; the deep-largest order of experiment 1 breaks)
+    /// while experiment 3's opening height falls by only 1.5 mm (15.1 → 13.7 mm at 10 mm jaw
+    /// opening, level 0); at 3 (level 1) H falls by 0.4 mm and the deep-largest order still
+    /// breaks (ring 2: M 69.5 < S 70.8 mm²). Not adopted: the default stays 4.
     pub oo_loop_exponent: f64,
 }
 
