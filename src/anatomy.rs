@@ -64,8 +64,26 @@ pub struct AnatomyParams {
     /// that slides on the lower incisors and gums. The default equals `lower_lip_height_mm`.
     /// Measured: moving it towards the chin (22 or 27 mm) leaves experiment 3's lip opening
     /// unchanged (H 14.7 mm at 10 mm jaw opening, level 1): the lower lip follows the jaw through
-    /// the chin skin and the lateral rim, not through the deep attachment.
+    /// the chin skin and the lateral rim, not through the deep attachment. With the patch
+    /// extended to the chin as well (`face_bottom_mm` 40–45 with the attachment at 27–43 mm) the
+    /// chin tissue is long enough to stretch and the lower lip follows the jaw less (H 15.1 →
+    /// 12.4–13.1 mm at 10 mm jaw opening, level 0), but with the jaw at rest the lips then open
+    /// more (upper 3 + lower 2 leaves the rounding range) and the deep-largest order of experiment
+    /// 1 breaks; not adopted (README, "Experiment 3: the lower lip follows the jaw").
     pub mandible_attachment_depth_mm: f64,
+    /// Exponent p of the canonical OO fibre loop, the superellipse |u/a|^p + |v/b|^p = 1 through
+    /// the middle of the rings (dimensionless; not a length). 2 is an ellipse, whose fibres curve
+    /// along the whole lip (a purse string: tension × curvature pulls the lips towards the
+    /// opening); larger values square the loop off like the rectangular ring bands, with the
+    /// curvature concentrated at the mouth corners. Default 4.
+    ///
+    /// Measured (README, "Experiment 3: the lower lip follows the jaw"): the purse string is real
+    /// but weak against the jaw. At 2 the lips close more with the jaw at rest (upper 3 + lower 2:
+    /// A 28 → 10 mm², out of the rounding range; the deep-largest order of experiment 1 breaks)
+    /// while experiment 3's opening height falls by only 1.5 mm (15.1 → 13.7 mm at 10 mm jaw
+    /// opening, level 0); at 3 (level 1) H falls by 0.4 mm and the deep-largest order still
+    /// breaks (ring 2: M 69.5 < S 70.8 mm²). Not adopted: the default stays 4.
+    pub oo_loop_exponent: f64,
 }
 
 impl Default for AnatomyParams {
@@ -88,6 +106,7 @@ impl Default for AnatomyParams {
             face_bottom_mm: 30.0,
             rest_opening_width_mm: 30.0,
             mandible_attachment_depth_mm: 17.0,
+            oo_loop_exponent: 4.0,
         }
     }
 }
@@ -145,6 +164,10 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
     ),
 ];
 
+/// Admissible range of [`AnatomyParams::oo_loop_exponent`] (dimensionless, so not in
+/// [`ANATOMY_RANGES`], whose entries are lengths in mm).
+pub const OO_LOOP_EXPONENT_RANGE: (f64, f64) = (1.5, 10.0);
+
 impl AnatomyParams {
     /// The parameter an [`ANATOMY_RANGES`] name (the FMU's `anatomy.<name>`) refers to.
     pub fn field_mut(&mut self, name: &str) -> Option<&mut f64> {
@@ -166,6 +189,7 @@ impl AnatomyParams {
             "faceBottom" => &mut self.face_bottom_mm,
             "restOpeningWidth" => &mut self.rest_opening_width_mm,
             "mandibleAttachmentDepth" => &mut self.mandible_attachment_depth_mm,
+            "ooLoopExponent" => &mut self.oo_loop_exponent,
             _ => return None,
         })
     }
@@ -182,6 +206,17 @@ impl AnatomyParams {
                     expected: format!("a finite value in [{lo}, {hi}] mm"),
                 });
             }
+        }
+        let p = self.oo_loop_exponent;
+        if !p.is_finite() || !(OO_LOOP_EXPONENT_RANGE.0..=OO_LOOP_EXPONENT_RANGE.1).contains(&p) {
+            return Err(AnatomyError {
+                parameter: "ooLoopExponent",
+                value: p,
+                expected: format!(
+                    "a finite value in [{}, {}]",
+                    OO_LOOP_EXPONENT_RANGE.0, OO_LOOP_EXPONENT_RANGE.1
+                ),
+            });
         }
         let rings = 4.0 * self.oo_ring_width_mm;
         if self.face_top_mm < rings + 2.0 {
@@ -274,5 +309,8 @@ mod tests {
             a.validate().unwrap_err().parameter,
             "mandibleAttachmentDepth"
         );
+        let mut a = AnatomyParams::default();
+        *a.field_mut("ooLoopExponent").unwrap() = 1.0;
+        assert_eq!(a.validate().unwrap_err().parameter, "ooLoopExponent");
     }
 }
