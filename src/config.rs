@@ -43,6 +43,11 @@ pub struct SolverSettings {
     /// the 0.1 mm bound for resting contact, so the contact law and its multipliers, not
     /// the step size, keep normal runs within 0.1 mm); `f64::INFINITY` disables the check.
     pub max_penetration: f64,
+    /// Linearly implicit step: how many times a solve that ends deeper than `max_penetration`
+    /// updates the contact multipliers at its end positions and is solved again from the step's
+    /// start (Uzawa passes of the augmented Lagrangian) before the step is rejected and halved.
+    /// 0 restores plain rejection.
+    pub contact_augmentations: usize,
 }
 
 impl Default for SolverSettings {
@@ -55,6 +60,7 @@ impl Default for SolverSettings {
             max_substep_depth: 8,
             mass: MassKind::Lumped,
             max_penetration: 5e-4,
+            contact_augmentations: 4,
         }
     }
 }

@@ -7,7 +7,7 @@ use lipjaw::runner::{CaseResult, run_case};
 use lipjaw::scene::experiment;
 
 /// U3L2 (experiment 2's protocol) at the coarse level with 25 ms steps and communication steps.
-fn u3l2_at_25_ms(max_penetration: f64) -> CaseResult {
+fn u3l2_at_25_ms(max_penetration: f64, contact_augmentations: usize) -> CaseResult {
     let case = experiment(2)
         .unwrap()
         .into_iter()
@@ -19,14 +19,21 @@ fn u3l2_at_25_ms(max_penetration: f64) -> CaseResult {
     };
     base.solver.step_size = 0.025;
     base.solver.max_penetration = max_penetration;
+    base.solver.contact_augmentations = contact_augmentations;
     run_case(&base, &case, 0.025).unwrap()
 }
 
 #[test]
 fn large_steps_that_penetrate_too_deep_are_halved() {
-    let free = u3l2_at_25_ms(f64::INFINITY);
+    let free = u3l2_at_25_ms(f64::INFINITY, 0);
     let bound = 3e-4;
-    let checked = u3l2_at_25_ms(bound);
+    // Plain rejection (no multiplier passes): the bound is kept by halving.
+    let checked = u3l2_at_25_ms(bound, 0);
+    // With the default multiplier passes the bound is kept too, with no more sub-steps.
+    let augmented = u3l2_at_25_ms(
+        bound,
+        SimulationConfig::default().solver.contact_augmentations,
+    );
     eprintln!(
         "25 ms steps: max penetration {:.3} mm unchecked ({} sub-steps), {:.3} mm with a {:.1} mm \
          bound ({} sub-steps)",
@@ -43,6 +50,12 @@ fn large_steps_that_penetrate_too_deep_are_halved() {
     assert_eq!(free.substeps, 0);
     assert!(checked.max_penetration_mm <= 1e3 * bound);
     assert!(checked.substeps > 0);
+    eprintln!(
+        "with contact augmentation: {:.3} mm ({} sub-steps, {} solves)",
+        augmented.max_penetration_mm, augmented.substeps, augmented.newton_iterations
+    );
+    assert!(augmented.max_penetration_mm <= 1e3 * bound);
+    assert!(augmented.substeps <= checked.substeps);
 }
 
 #[test]
@@ -73,4 +86,49 @@ fn a_non_positive_bound_is_refused_by_name() {
     cfg.solver.max_penetration = 0.0;
     let e = lipjaw::simulation::Simulation::new(cfg).err().unwrap();
     assert_eq!(e.parameter, "solver.maxPenetration");
+}
+
+/// U3L2 at the coarse level with its OO sets switched from 0 to 1 within one 5 ms communication
+/// step at t = 10 ms (the stability report's `step0to1`), run for 100 ms.
+fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
+    let mut case = experiment(2)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == "U3L2")
+        .unwrap();
+    case.oo_profile = lipjaw::scene::Profile(vec![(0.0, 0.0), (0.01, 0.0), (0.0101, 1.0)]);
+    case.duration = 0.1;
+    let mut base = SimulationConfig {
+        level: MeshLevel::Coarse,
+        ..Default::default()
+    };
+    base.solver.contact_augmentations = contact_augmentations;
+    run_case(&base, &case, 0.005).map_err(|e| e.to_string())
+}
+
+#[test]
+fn contact_augmentation_carries_a_step_input_that_plain_rejection_refuses() {
+    let plain = u3l2_step_input(0);
+    let augmented = u3l2_step_input(SimulationConfig::default().solver.contact_augmentations);
+    eprintln!(
+        "step input 0 -> 1: without augmentation {:?}; with it {:?}",
+        plain.as_ref().map(|r| (r.max_penetration_mm, r.substeps)),
+        augmented
+            .as_ref()
+            .map(|r| (r.max_penetration_mm, r.substeps))
+    );
+    assert!(plain.is_err(), "the scenario no longer provokes the bound");
+    let r = augmented.expect("the augmented step input completes");
+    let bound_mm = 1e3 * SimulationConfig::default().solver.max_penetration;
+    assert!(r.max_penetration_mm <= bound_mm, "{}", r.max_penetration_mm);
+    let m = &r.metrics;
+    for v in [
+        m.upper_protrusion_mm,
+        m.lower_protrusion_mm,
+        m.opening_width_mm,
+        m.opening_height_mm,
+        m.opening_area_mm2,
+    ] {
+        assert!(v.is_finite());
+    }
 }

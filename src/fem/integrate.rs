@@ -144,9 +144,9 @@ impl Model {
         }
     }
 
-    /// One backward-Euler attempt from (xₙ, vₙ, qₙ, q̇ₙ); accepts it on success.
-    fn attempt(&mut self, h: f64, theta: f64, report: &mut StepReport) -> Result<(), StepError> {
-        self.last_inversion_check = None;
+    /// Puts (x, q) back at the step's start (xₙ, qₙ) with the prescribed positions of step
+    /// fraction `theta` and the attached nodes updated.
+    fn restart_attempt(&mut self, theta: f64) {
         self.x.copy_from_slice(&self.x_n);
         self.q.copy_from_slice(&self.q_n);
         // Prescribed positions at the end of this sub-step, interpolated from the step start.
@@ -154,26 +154,49 @@ impl Model {
         self.apply_prescribed(theta, Some(&start));
         self.x_start = start;
         self.update_attached();
+    }
+
+    /// One backward-Euler attempt from (xₙ, vₙ, qₙ, q̇ₙ); accepts it on success.
+    fn attempt(&mut self, h: f64, theta: f64, report: &mut StepReport) -> Result<(), StepError> {
+        self.last_inversion_check = None;
+        self.restart_attempt(theta);
         let regime = Regime::Dynamic { h };
         match self.settings.mode {
             IntegrationMode::LinearlyImplicit => {
-                self.assemble(regime, true, true)?;
-                self.solve_newton_direction()?;
-                report.newton_iterations += 1;
-                self.x_iter.copy_from_slice(&self.x);
-                self.q_iter.copy_from_slice(&self.q);
-                self.set_trial(1.0);
-                if self.x.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
-                    return Err(StepError::NonFinite {
-                        what: "positions".into(),
-                    });
+                // One solve; if it ends deeper than the contact bound, update the contact
+                // multipliers at the trial positions (an Uzawa pass of the augmented Lagrangian)
+                // and solve the same step again from its start, up to `contact_augmentations`
+                // times, before rejecting it. Normal runs never enter the loop.
+                let mut pass = 0;
+                loop {
+                    self.assemble(regime, true, true)?;
+                    self.solve_newton_direction()?;
+                    report.newton_iterations += 1;
+                    self.x_iter.copy_from_slice(&self.x);
+                    self.q_iter.copy_from_slice(&self.q);
+                    self.set_trial(1.0);
+                    if self.x.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
+                        return Err(StepError::NonFinite {
+                            what: "positions".into(),
+                        });
+                    }
+                    self.last_inversion_check = Some(self.check_inversion()?);
+                    match super::contributor::check_penetration(
+                        &self.contributors,
+                        &self.x,
+                        self.settings.max_penetration,
+                    ) {
+                        Ok(()) => break,
+                        Err(e) if pass >= self.settings.contact_augmentations => return Err(e),
+                        Err(_) => {
+                            pass += 1;
+                            for c in self.contributors.iter_mut() {
+                                c.accept_step(&self.x);
+                            }
+                            self.restart_attempt(theta);
+                        }
+                    }
                 }
-                self.last_inversion_check = Some(self.check_inversion()?);
-                super::contributor::check_penetration(
-                    &self.contributors,
-                    &self.x,
-                    self.settings.max_penetration,
-                )?;
                 report.relative_residual = 0.0;
             }
             IntegrationMode::FullNewton => {
