@@ -100,6 +100,10 @@ pub struct SimulationConfig {
     pub solver: SolverSettings,
     /// Mesh resolution.
     pub level: MeshLevel,
+    /// Simulate only the x ≥ 0 half of the face with a symmetry plane at the midsagittal plane
+    /// x = 0 (u_x = 0 there) on a half mandible; every scene is left–right symmetric, so the
+    /// metrics are those of the full model (see [`crate::simulation`]).
+    pub half_model: bool,
 }
 
 impl Default for SimulationConfig {
@@ -110,6 +114,7 @@ impl Default for SimulationConfig {
             materials: MaterialParams::default(),
             solver: SolverSettings::default(),
             level: MeshLevel::Default,
+            half_model: false,
         }
     }
 }

@@ -10,7 +10,7 @@ use std::process::ExitCode;
 const USAGE: &str = "usage:
   lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--case NAME] [--json]
                    [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
-                   [--anatomy name=value]...
+                   [--anatomy name=value]... [--half-model|--full-model]
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
   lipjaw outline --experiment N --case NAME [--level L]
@@ -83,11 +83,18 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
     o
 }
 
-/// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--bulk-modulus X`.
+/// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--bulk-modulus X`, `--half-model`
+/// (the symmetry-plane half model), `--full-model`.
 fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), String> {
     use lipjaw::config::IntegrationMode;
     if args.iter().any(|a| a == "--full-newton") {
         cfg.solver.mode = IntegrationMode::FullNewton;
+    }
+    if args.iter().any(|a| a == "--half-model") {
+        cfg.half_model = true;
+    }
+    if args.iter().any(|a| a == "--full-model") {
+        cfg.half_model = false;
     }
     if args.iter().any(|a| a == "--linearly-implicit") {
         cfg.solver.mode = IntegrationMode::LinearlyImplicit;
@@ -363,6 +370,15 @@ fn outline(args: &[String]) -> Result<(), String> {
             };
             e.1 = e.1.min(x[u].y * 1e3);
             e.2 = e.2.max(x[l].y * 1e3);
+        }
+        if sim.config().half_model {
+            // The half model's columns (x ≥ 0) and their mirror images.
+            let mirror: Vec<(i64, (f64, f64, f64))> = cols
+                .iter()
+                .filter(|&(&k, _)| k > 0)
+                .map(|(&k, &(a, b, c))| (-k, (-a, b, c)))
+                .collect();
+            cols.extend(mirror);
         }
         let frontal: Vec<[f64; 3]> = cols.values().map(|&(a, b, c)| [a, b, c]).collect();
         let profile: Vec<[f64; 2]> = f

@@ -233,27 +233,56 @@ pub fn frontal_opening(
     centre: Vec3,
     scratch: &mut OpeningScratch,
 ) -> Opening {
+    opening_on_sides(x, triangles, centre, scratch, &[-1.0, 1.0])
+}
+
+/// [`frontal_opening`] of a surface and its mirror image x → −x, given the x ≥ 0 half (the half
+/// model; `centre` on the mirror plane x = 0): the opening is scanned on the x > 0 side only and
+/// its width and area doubled, which is what the mirrored surface gives scan line by scan line.
+pub fn frontal_opening_mirrored(
+    x: &[Vec3],
+    triangles: &[[usize; 3]],
+    centre: Vec3,
+    scratch: &mut OpeningScratch,
+) -> Opening {
+    let o = opening_on_sides(x, triangles, centre, scratch, &[1.0]);
+    Opening {
+        width_mm: 2.0 * o.width_mm,
+        height_mm: o.height_mm,
+        area_mm2: 2.0 * o.area_mm2,
+    }
+}
+
+/// The opening scanned from the centre towards the sides `dirs` (−1, +1).
+fn opening_on_sides(
+    x: &[Vec3],
+    triangles: &[[usize; 3]],
+    centre: Vec3,
+    scratch: &mut OpeningScratch,
+    dirs: &[f64],
+) -> Opening {
     let cx = centre.x * 1e3;
     let cy = centre.y * 1e3;
     let x_range = scratch.prepare(x, triangles);
     let Some(g0) = scratch.gap_at(cx, x_range, (cy, cy)) else {
         return Opening::default();
     };
-    scan_from(g0, cx, |xs, want| scratch.gap_at(xs, x_range, want))
+    scan_from(g0, cx, dirs, |xs, want| scratch.gap_at(xs, x_range, want))
 }
 
-/// Integrates the opening from the gap `g0` at x = `cx` outwards in both directions, with
-/// `gap_at(xs, previous gap)` giving the gap at each scan line.
+/// Integrates the opening from the gap `g0` at x = `cx` outwards in the directions `dirs` (−1,
+/// +1), with `gap_at(xs, previous gap)` giving the gap at each scan line.
 fn scan_from(
     g0: (f64, f64),
     cx: f64,
+    dirs: &[f64],
     mut gap_at: impl FnMut(f64, (f64, f64)) -> Option<(f64, f64)>,
 ) -> Opening {
     let mut area = 0.0;
     let mut h_lo = g0.0;
     let mut h_hi = g0.1;
     let mut extent = [0.0f64; 2];
-    for (side, dir) in [-1.0f64, 1.0].into_iter().enumerate() {
+    for (side, &dir) in dirs.iter().enumerate() {
         let mut prev = g0;
         let mut k = 1usize;
         loop {
@@ -296,6 +325,7 @@ pub struct LipMetricsCalculator {
     triangles: Vec<[usize; 3]>,
     rest_upper_z: f64,
     rest_lower_z: f64,
+    mirrored: bool,
     scratch: RefCell<OpeningScratch>,
 }
 
@@ -326,8 +356,42 @@ impl LipMetricsCalculator {
             lower_lip,
             centre_pairs,
             triangles,
+            mirrored: false,
             scratch: RefCell::default(),
         }
+    }
+
+    /// Re-splits the exterior `quads` into triangles along the diagonal through each quad's
+    /// node with the smallest (|x|, y, z) at rest (`rest`), a choice that is invariant under the
+    /// mirror x → −x. The default split (corners 0–2 of each quad as stored) follows the
+    /// element's local numbering, whose handedness flips across the midline: the two halves of
+    /// a symmetric posture are then triangulated differently and the projected opening's tips
+    /// differ (W up to 0.9 mm between the sides of U3L2 at level 0).
+    pub fn mirror_invariant(mut self, rest: &[Vec3], quads: &[[usize; 4]]) -> Self {
+        let key = |n: usize| (rest[n].x.abs(), rest[n].y, rest[n].z);
+        let less = |a: (f64, f64, f64), b: (f64, f64, f64)| {
+            a.0.total_cmp(&b.0)
+                .then(a.1.total_cmp(&b.1))
+                .then(a.2.total_cmp(&b.2))
+                .is_lt()
+        };
+        self.triangles = quads
+            .iter()
+            .flat_map(|q| {
+                let m = (1..4).fold(0, |m, k| if less(key(q[k]), key(q[m])) { k } else { m });
+                let r = |k: usize| q[(m + k) % 4];
+                [[r(0), r(1), r(2)], [r(0), r(2), r(3)]]
+            })
+            .collect();
+        self
+    }
+
+    /// The same for the x ≥ 0 half of a symmetric face (the half model): the lip sets and
+    /// exterior faces are the half's and the opening is that of the half with its mirror image
+    /// ([`frontal_opening_mirrored`]); Pu and Pl are the half's, the same by symmetry.
+    pub fn mirrored(mut self) -> Self {
+        self.mirrored = true;
+        self
     }
 
     /// The mouth centre at positions `x`.
@@ -342,7 +406,12 @@ impl LipMetricsCalculator {
 
     /// Metrics at positions `x` (m). `jaw_opening_mm` is left 0; the caller sets it.
     pub fn compute(&self, x: &[Vec3]) -> LipMetrics {
-        let o = frontal_opening(
+        let opening = if self.mirrored {
+            frontal_opening_mirrored
+        } else {
+            frontal_opening
+        };
+        let o = opening(
             x,
             &self.triangles,
             self.centre(x),
@@ -462,7 +531,7 @@ mod tests {
         };
         let (cx, cy) = (centre.x * 1e3, centre.y * 1e3);
         match gap_at(cx, (cy, cy)) {
-            Some(g0) => scan_from(g0, cx, gap_at),
+            Some(g0) => scan_from(g0, cx, &[-1.0, 1.0], gap_at),
             None => Opening::default(),
         }
     }

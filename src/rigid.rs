@@ -38,3 +38,59 @@ pub trait RigidBodyDofs: Send {
     /// [`crate::scene::JawMuscle::ALL`] order). Bodies without inputs ignore it.
     fn set_inputs(&mut self, _inputs: &[f64]) {}
 }
+
+/// A body whose own inertia and applied forces are scaled by `scale` (kinematics unchanged).
+///
+/// The half model (a symmetry plane at x = 0) keeps the x ≥ 0 half of the face, which carries
+/// half the face's generalised forces and tangent on a sagittal body; with `scale` = ½ the body's
+/// mass matrix, gravity, muscle pair forces, joint and bite stops, frame damping and quadratic
+/// velocity forces are all halved with it, so the half system's equations are exactly half the
+/// symmetric full system's (×½ is exact in floating point).
+pub struct ScaledBody {
+    inner: Box<dyn RigidBodyDofs>,
+    scale: f64,
+}
+
+impl ScaledBody {
+    /// `inner` with its mass and applied forces times `scale`.
+    pub fn new(inner: Box<dyn RigidBodyDofs>, scale: f64) -> Self {
+        Self { inner, scale }
+    }
+}
+
+impl RigidBodyDofs for ScaledBody {
+    fn n_dofs(&self) -> usize {
+        self.inner.n_dofs()
+    }
+    fn rest_coordinates(&self) -> Vec<f64> {
+        self.inner.rest_coordinates()
+    }
+    fn map_point(&self, q: &[f64], x_rest: &Vec3, jac: &mut [Vec3], hess: &mut [Vec3]) -> Vec3 {
+        self.inner.map_point(q, x_rest, jac, hess)
+    }
+    fn mass_matrix(&self, q: &[f64], out: &mut [f64]) {
+        self.inner.mass_matrix(q, out);
+        out.iter_mut().for_each(|v| *v *= self.scale);
+    }
+    fn applied_forces(
+        &self,
+        q: &[f64],
+        qdot: &[f64],
+        t: f64,
+        force: &mut [f64],
+        dq: &mut [f64],
+        dqdot: &mut [f64],
+    ) {
+        self.inner.applied_forces(q, qdot, t, force, dq, dqdot);
+        for v in force
+            .iter_mut()
+            .chain(dq.iter_mut())
+            .chain(dqdot.iter_mut())
+        {
+            *v *= self.scale;
+        }
+    }
+    fn set_inputs(&mut self, inputs: &[f64]) {
+        self.inner.set_inputs(inputs);
+    }
+}

@@ -6,13 +6,13 @@
 use crate::Vec3;
 use crate::config::SimulationConfig;
 use crate::contact::{ContactParams, PairedNodeContact, TeethContact, TeethRange};
-use crate::face::{FaceModel, NodeRole, build_face};
+use crate::face::{FaceModel, NodeRole, build_face_part};
 use crate::fem::{
     ElementMaterial, ElementMuscle, ForceContributor, Model, ModelSpec, ModelState, NodeConstraint,
 };
 use crate::jaw::{JawParams, Mandible};
 use crate::metrics::{LipMetrics, LipMetricsCalculator};
-use crate::rigid::RigidBodyDofs;
+use crate::rigid::{RigidBodyDofs, ScaledBody};
 use crate::scene::{JawMuscle, OoSet};
 use std::fmt;
 
@@ -307,10 +307,44 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
     out
 }
 
+/// The lip metrics of a face: the mouth centre is the margin node pairs nearest the midline.
+///
+/// `symmetric`: split the exterior quads into triangles mirror-invariantly
+/// ([`LipMetricsCalculator::mirror_invariant`]), so that the opening of a mirror-symmetric
+/// posture is measured symmetrically; `half`: the face is the half model's (x ≥ 0) and the
+/// opening is that of the half and its mirror image ([`LipMetricsCalculator::mirrored`]).
+pub fn lip_metrics(face: &FaceModel, symmetric: bool, half: bool) -> LipMetricsCalculator {
+    let rest = &face.mesh.nodes;
+    let mut pairs: Vec<(usize, usize)> = face
+        .upper_margin_nodes
+        .iter()
+        .copied()
+        .zip(face.lower_margin_nodes.iter().copied())
+        .collect();
+    pairs.sort_by(|a, b| rest[a.0].x.abs().total_cmp(&rest[b.0].x.abs()));
+    let mid = rest[pairs[0].0].x.abs();
+    pairs.retain(|p| (rest[p.0].x.abs() - mid).abs() < 1e-9);
+    let mut metrics = LipMetricsCalculator::new(
+        rest,
+        face.upper_lip_nodes.clone(),
+        face.lower_lip_nodes.clone(),
+        pairs,
+        &face.boundary_quads,
+    );
+    if symmetric {
+        metrics = metrics.mirror_invariant(rest, &face.boundary_quads);
+    }
+    if half {
+        metrics = metrics.mirrored();
+    }
+    metrics
+}
+
 /// Builds the scene: only what the scene names.
 fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
     validate(cfg)?;
-    let face = build_face(&cfg.anatomy, cfg.level)
+    let half = cfg.half_model;
+    let face = build_face_part(&cfg.anatomy, cfg.level, half)
         .map_err(|e| config_error(&format!("anatomy.{}", e.parameter), e.to_string()))?;
     let scene = cfg.scene;
     let mat = &cfg.materials;
@@ -333,7 +367,13 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
     let mut bodies: Vec<Box<dyn RigidBodyDofs>> = Vec::new();
     let mut jaw = None;
     if scene.dynamic_jaw {
-        bodies.push(Box::new(Mandible::new(&cfg.anatomy, JawParams::default())));
+        let mandible = Box::new(Mandible::new(&cfg.anatomy, JawParams::default()));
+        bodies.push(if half {
+            // The half face acts on half the jaw (see `ScaledBody`).
+            Box::new(ScaledBody::new(mandible, 0.5))
+        } else {
+            mandible
+        });
         jaw = Some(JawProbe {
             upper_incisor: face.incisor_points.0,
             lower_incisor_rest: face.incisor_points.1,
@@ -344,6 +384,8 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
         .iter()
         .zip(&rest)
         .map(|(role, x)| match role {
+            // Symmetry plane: midline nodes of the half model slide in it (u_x = 0).
+            NodeRole::Free if half && x.x == 0.0 => NodeConstraint::Dirichlet([true, false, false]),
             NodeRole::Free => NodeConstraint::Free,
             NodeRole::Skull => NodeConstraint::Fixed,
             NodeRole::Mandible if scene.dynamic_jaw => {
@@ -395,23 +437,7 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
     spec.settings = cfg.solver;
     let model = Model::new(spec).map_err(|e| config_error("model", e.to_string()))?;
 
-    // Mouth centre: the margin node pairs nearest the midline.
-    let mut pairs: Vec<(usize, usize)> = face
-        .upper_margin_nodes
-        .iter()
-        .copied()
-        .zip(face.lower_margin_nodes.iter().copied())
-        .collect();
-    pairs.sort_by(|a, b| rest[a.0].x.abs().total_cmp(&rest[b.0].x.abs()));
-    let mid = rest[pairs[0].0].x.abs();
-    pairs.retain(|p| (rest[p.0].x.abs() - mid).abs() < 1e-9);
-    let metrics = LipMetricsCalculator::new(
-        &rest,
-        face.upper_lip_nodes.clone(),
-        face.lower_lip_nodes.clone(),
-        pairs,
-        &face.boundary_quads,
-    );
+    let metrics = lip_metrics(&face, half, half);
     Ok(Built {
         face,
         model,

@@ -228,6 +228,18 @@ impl Geometry {
 
 /// Builds the face model at a mesh level. Validates the anatomy first.
 pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel, AnatomyError> {
+    build_face_part(anatomy, level, false)
+}
+
+/// Builds the face model, or with `half` only its x ≥ 0 half (u ≥ 0): the grid is symmetric
+/// about u = 0 and always has a node column there, so the half is the full model's columns
+/// from the midline outwards, with the same nodes, elements, sets and fibres on that side. The
+/// midline faces (the cut) are left out of `boundary_quads`.
+pub fn build_face_part(
+    anatomy: &AnatomyParams,
+    level: MeshLevel,
+    half: bool,
+) -> Result<FaceModel, AnatomyError> {
     anatomy.validate()?;
     let a = *anatomy;
     let spec = LevelSpec::of(level);
@@ -255,12 +267,16 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
         a.face_bottom_mm,
         spec.outer_edge_mm,
     );
-    let us: Vec<f64> = u_pos
-        .iter()
-        .rev()
-        .map(|u| -u)
-        .chain(u_pos.iter().skip(1).copied())
-        .collect();
+    let us: Vec<f64> = if half {
+        u_pos.clone()
+    } else {
+        u_pos
+            .iter()
+            .rev()
+            .map(|u| -u)
+            .chain(u_pos.iter().skip(1).copied())
+            .collect()
+    };
     let vs: Vec<f64> = v_dn
         .iter()
         .rev()
@@ -420,6 +436,7 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
     // Margin quads (columns touching the slit): upper faces face down (−v), lower faces face up.
     let mut upper_margin = Surface::default();
     let mut lower_margin = Surface::default();
+    let mut margin_quads = Vec::new();
     for k in 0..nk - 1 {
         for i in 0..ni - 1 {
             if !(in_slit(i) || in_slit(i + 1)) {
@@ -442,6 +459,7 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
             );
             lower_margin.triangles.push([b0, b2, b1]);
             lower_margin.triangles.push([b0, b3, b2]);
+            margin_quads.extend([[a0, a1, a2, a3], [b0, b1, b2, b3]]);
         }
     }
 
@@ -465,7 +483,7 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
     }
     let mut boundary_quads: Vec<[usize; 4]> = face_count
         .into_values()
-        .filter(|&(_, c)| c == 1)
+        .filter(|&(q, c)| c == 1 && !q.iter().all(|&n| param[n].0 == 0.0))
         .map(|(q, _)| q)
         .collect();
     boundary_quads.sort_unstable();
@@ -510,28 +528,21 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
     nodes.push(lower_incisor + Vec3::new(0.0, 0.0, -0.04));
     node_role.extend([NodeRole::Mandible, NodeRole::Mandible]);
 
-    // Tributary areas on contact surfaces.
+    // Tributary areas on contact surfaces: a quarter of each quad's area (half the diagonals'
+    // cross product) to each corner, the same for a quad and its mirror image (a split into
+    // triangles along the diagonal of the element numbering is not: its handedness flips across
+    // the midline and the full model was asymmetric by 2e-4 mm).
     let mut node_area = vec![0.0; nodes.len()];
-    for s in [&upper_margin, &lower_margin] {
-        for t in &s.triangles {
-            let ar = 0.5
-                * (nodes[t[1]] - nodes[t[0]])
-                    .cross(&(nodes[t[2]] - nodes[t[0]]))
-                    .norm();
-            for &n in t {
-                node_area[n] += ar / 3.0;
-            }
-        }
-    }
-    for q in &boundary_quads {
-        if q.iter().all(|&n| param[n].2 == 0.0) {
-            let ar = 0.5
-                * (nodes[q[2]] - nodes[q[0]])
-                    .cross(&(nodes[q[3]] - nodes[q[1]]))
-                    .norm();
-            for &n in q {
-                node_area[n] += ar / 4.0;
-            }
+    let deep_quads = boundary_quads
+        .iter()
+        .filter(|q| q.iter().all(|&n| param[n].2 == 0.0));
+    for q in margin_quads.iter().chain(deep_quads) {
+        let ar = 0.5
+            * (nodes[q[2]] - nodes[q[0]])
+                .cross(&(nodes[q[3]] - nodes[q[1]]))
+                .norm();
+        for &n in q {
+            node_area[n] += ar / 4.0;
         }
     }
 

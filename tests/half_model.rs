@@ -1,0 +1,137 @@
+//! The half model (symmetry plane x = 0, `SimulationConfig::half_model`) against the full model.
+//!
+//! Every scene is left–right symmetric, so the full model's solution is mirror-symmetric up to
+//! round-off and the half model is the same solution: every half-model node follows its
+//! full-model twin, the jaw moves the same and the lip metrics agree. The full model's own
+//! opening measure splits the exterior quads along a diagonal that follows the element
+//! numbering, whose handedness flips across the midline, so its W and A are not mirror
+//! symmetric (up to 0.9 mm in W at level 0); the half model's opening (the half and its mirror
+//! image) is compared with the full model's measured with the mirror-invariant split
+//! ([`lipjaw::simulation::lip_metrics`]), the same measure on both.
+
+use lipjaw::Vec3;
+use lipjaw::config::{MeshLevel, SimulationConfig};
+use lipjaw::metrics::LipMetrics;
+use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs};
+use lipjaw::scene::experiment;
+use lipjaw::simulation::{Simulation, lip_metrics};
+use std::collections::HashMap;
+
+/// Largest |half − full| over the run's communication points per metric (Pu, Pl, W, H, A, jaw;
+/// mm, mm²) and per node position (mm), and the full model's own largest asymmetry (a node
+/// against its mirror twin's mirror image, mm).
+fn compare(n: u32, name: &str, level: MeshLevel) -> ([f64; 6], f64, f64) {
+    let case = experiment(n)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == name)
+        .unwrap();
+    let sim_of = |half_model| {
+        Simulation::new(SimulationConfig {
+            scene: case.scene,
+            level,
+            half_model,
+            ..Default::default()
+        })
+        .unwrap()
+    };
+    let (mut full, mut half) = (sim_of(false), sim_of(true));
+    assert!(half.model().dofs() < full.model().dofs() * 6 / 10);
+    let full_metrics = lip_metrics(full.face(), true, false);
+    // Twins by rest position (the lower copy of a slit node apart from the upper; + 0.0 makes
+    // the full model's midline x = −0 the half's +0).
+    let key = |f: &lipjaw::face::FaceModel, i: usize| {
+        let p = f.mesh.nodes[i];
+        let lower = f.lower_margin_nodes.contains(&i);
+        ([(p.x + 0.0).to_bits(), p.y.to_bits(), p.z.to_bits()], lower)
+    };
+    let full_index: HashMap<_, usize> = (0..full.face().mesh.nodes.len())
+        .map(|i| (key(full.face(), i), i))
+        .collect();
+    let twin: Vec<usize> = (0..half.face().mesh.nodes.len())
+        .map(|i| full_index[&key(half.face(), i)])
+        .collect();
+    // The full model's own mirror image of each node.
+    let mirror: Vec<usize> = (0..full.face().mesh.nodes.len())
+        .map(|i| {
+            let (mut k, lower) = key(full.face(), i);
+            k[0] = (-f64::from_bits(k[0]) + 0.0).to_bits();
+            full_index[&(k, lower)]
+        })
+        .collect();
+    let values = |m: &LipMetrics| {
+        [
+            m.upper_protrusion_mm,
+            m.lower_protrusion_mm,
+            m.opening_width_mm,
+            m.opening_height_mm,
+            m.opening_area_mm2,
+            m.jaw_opening_mm,
+        ]
+    };
+    let mut worst = [0.0f64; 6];
+    let mut worst_x = 0.0f64;
+    let mut asymmetry = 0.0f64;
+    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
+    for k in 0..steps {
+        let t = k as f64 * COMMUNICATION_STEP;
+        apply_inputs(&mut full, &case, t);
+        apply_inputs(&mut half, &case, t);
+        full.advance(COMMUNICATION_STEP).unwrap();
+        half.advance(COMMUNICATION_STEP).unwrap();
+        let mut fm = full_metrics.compute(full.positions());
+        fm.jaw_opening_mm = full.metrics().jaw_opening_mm;
+        let hm = half.metrics();
+        for (w, (a, b)) in worst.iter_mut().zip(values(&hm).iter().zip(values(&fm))) {
+            *w = w.max((a - b).abs());
+        }
+        let (xh, xf): (&[Vec3], &[Vec3]) = (half.positions(), full.positions());
+        for (i, &j) in twin.iter().enumerate() {
+            worst_x = worst_x.max((xh[i] - xf[j]).amax() * 1e3);
+        }
+        for (i, &j) in mirror.iter().enumerate() {
+            let m = Vec3::new(-xf[j].x, xf[j].y, xf[j].z);
+            asymmetry = asymmetry.max((xf[i] - m).amax() * 1e3);
+        }
+    }
+    eprintln!(
+        "{name} level {level:?}: max |half - full| Pu {:.1e} Pl {:.1e} W {:.1e} H {:.1e} \
+         A {:.1e} jaw {:.1e}; nodes {worst_x:.1e} mm; full model's own asymmetry \
+         {asymmetry:.1e} mm",
+        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]
+    );
+    (worst, worst_x, asymmetry)
+}
+
+/// The half model is the full model's solution as far as the full model is itself symmetric.
+///
+/// The full model is not exactly symmetric: the passive fibre law's tangent jumps at the rest
+/// stretch λ̄ = 1 (f_p = 0 below, slope σmax·C3·C4 above), and at rest the OO elements sit at
+/// λ̄ = 1 up to round-off, so mirror elements get different tangents in the first linearly
+/// implicit steps and the two sides part by up to 5e-4 mm (U3L2) and 4e-3 mm (jaw16), decaying
+/// later. The half model (one side, its own round-off) differs from the full by less than that.
+/// Metrics: Pu, Pl, H and the jaw opening agree to 1e-3 mm; A to 1e-2 mm²; W, the extent of
+/// the tapering opening's tips on 0.02 mm scan lines (the half doubles one side, so a
+/// 0.04 mm quantum), to 0.25 mm: a 1e-3 mm change of the gap near a corner moves a tip by
+/// several scan lines.
+#[test]
+fn the_half_model_follows_the_full_model() {
+    for (n, name) in [(2, "U3L2"), (3, "jaw16")] {
+        let (m, x, asymmetry) = compare(n, name, MeshLevel::Coarse);
+        assert!(
+            x <= asymmetry,
+            "{name}: nodes differ by {x} mm, more than the full model's asymmetry {asymmetry} mm"
+        );
+        let tolerance = [1e-3, 1e-3, 0.25, 1e-3, 1e-2, 1e-3];
+        for ((v, tol), label) in m
+            .iter()
+            .zip(tolerance)
+            .zip(["Pu", "Pl", "W", "H", "A", "jaw"])
+        {
+            assert!(
+                *v <= tol,
+                "{name}: {label} differs by {v} (tolerance {tol})"
+            );
+        }
+    }
+}
