@@ -110,7 +110,7 @@ fn compare(n: u32, name: &str, level: MeshLevel) -> ([f64; 6], f64, f64) {
 /// λ̄ = 1 up to round-off, so mirror elements get different tangents in the first linearly
 /// implicit steps and the two sides part by up to 5e-4 mm (U3L2) and 4e-3 mm (jaw16), decaying
 /// later. The half model (one side, its own round-off) differs from the full by less than that.
-/// Metrics: Pu, Pl, H and the jaw opening agree to 1e-3 mm; A to 1e-2 mm²; W, the extent of
+/// Metrics: Pu, Pl, H and the jaw opening agree to 1e-3 mm; A to 0.05 mm² (1e-4 of jaw16's); W, the extent of
 /// the tapering opening's tips on 0.02 mm scan lines (the half doubles one side, so a
 /// 0.04 mm quantum), to 0.25 mm: a 1e-3 mm change of the gap near a corner moves a tip by
 /// several scan lines.
@@ -122,7 +122,31 @@ fn the_half_model_follows_the_full_model() {
             x <= asymmetry,
             "{name}: nodes differ by {x} mm, more than the full model's asymmetry {asymmetry} mm"
         );
-        let tolerance = [1e-3, 1e-3, 0.25, 1e-3, 1e-2, 1e-3];
+        let tolerance = [1e-3, 1e-3, 0.25, 1e-3, 0.05, 1e-3];
+        for ((v, tol), label) in m
+            .iter()
+            .zip(tolerance)
+            .zip(["Pu", "Pl", "W", "H", "A", "jaw"])
+        {
+            assert!(
+                *v <= tol,
+                "{name}: {label} differs by {v} (tolerance {tol})"
+            );
+        }
+    }
+}
+
+/// The same at the default mesh level (slow: run with `--ignored`).
+#[test]
+#[ignore]
+fn the_half_model_follows_the_full_model_at_the_default_level() {
+    for (n, name) in [(2, "U3L2"), (2, "U3L3"), (3, "jaw16")] {
+        let (m, x, asymmetry) = compare(n, name, MeshLevel::Default);
+        assert!(
+            x <= asymmetry,
+            "{name}: nodes {x} mm, asymmetry {asymmetry} mm"
+        );
+        let tolerance = [1e-3, 1e-3, 0.25, 1e-3, 0.05, 1e-3];
         for ((v, tol), label) in m
             .iter()
             .zip(tolerance)

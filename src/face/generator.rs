@@ -436,7 +436,6 @@ pub fn build_face_part(
     // Margin quads (columns touching the slit): upper faces face down (−v), lower faces face up.
     let mut upper_margin = Surface::default();
     let mut lower_margin = Surface::default();
-    let mut margin_quads = Vec::new();
     for k in 0..nk - 1 {
         for i in 0..ni - 1 {
             if !(in_slit(i) || in_slit(i + 1)) {
@@ -459,7 +458,6 @@ pub fn build_face_part(
             );
             lower_margin.triangles.push([b0, b2, b1]);
             lower_margin.triangles.push([b0, b3, b2]);
-            margin_quads.extend([[a0, a1, a2, a3], [b0, b1, b2, b3]]);
         }
     }
 
@@ -528,21 +526,28 @@ pub fn build_face_part(
     nodes.push(lower_incisor + Vec3::new(0.0, 0.0, -0.04));
     node_role.extend([NodeRole::Mandible, NodeRole::Mandible]);
 
-    // Tributary areas on contact surfaces: a quarter of each quad's area (half the diagonals'
-    // cross product) to each corner, the same for a quad and its mirror image (a split into
-    // triangles along the diagonal of the element numbering is not: its handedness flips across
-    // the midline and the full model was asymmetric by 2e-4 mm).
+    // Tributary areas on contact surfaces.
     let mut node_area = vec![0.0; nodes.len()];
-    let deep_quads = boundary_quads
-        .iter()
-        .filter(|q| q.iter().all(|&n| param[n].2 == 0.0));
-    for q in margin_quads.iter().chain(deep_quads) {
-        let ar = 0.5
-            * (nodes[q[2]] - nodes[q[0]])
-                .cross(&(nodes[q[3]] - nodes[q[1]]))
-                .norm();
-        for &n in q {
-            node_area[n] += ar / 4.0;
+    for s in [&upper_margin, &lower_margin] {
+        for t in &s.triangles {
+            let ar = 0.5
+                * (nodes[t[1]] - nodes[t[0]])
+                    .cross(&(nodes[t[2]] - nodes[t[0]]))
+                    .norm();
+            for &n in t {
+                node_area[n] += ar / 3.0;
+            }
+        }
+    }
+    for q in &boundary_quads {
+        if q.iter().all(|&n| param[n].2 == 0.0) {
+            let ar = 0.5
+                * (nodes[q[2]] - nodes[q[0]])
+                    .cross(&(nodes[q[3]] - nodes[q[1]]))
+                    .norm();
+            for &n in q {
+                node_area[n] += ar / 4.0;
+            }
         }
     }
 
