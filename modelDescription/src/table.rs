@@ -21,6 +21,7 @@
 //! | 2100 + i | solver diagnostics ([`Output::DIAGNOSTICS`]) |
 //! | 3000 + i | scene switches |
 //! | 3010 | `mesh.level` |
+//! | 3011 | `mesh.halfModel` |
 //! | 3100 + i | anatomy, i = position in [`ANATOMY_RANGES`] |
 //! | 3200 + i | material and damping ([`Parameter::MATERIAL`]) |
 //! | 3300 + i | solver settings ([`Parameter::SOLVER`]) |
@@ -46,6 +47,8 @@ pub const VR_DIAGNOSTICS_BASE: u32 = 2100;
 pub const VR_SCENE_BASE: u32 = 3000;
 /// Value reference of `mesh.level`.
 pub const VR_MESH_LEVEL: u32 = 3010;
+/// Value reference of `mesh.halfModel`.
+pub const VR_MESH_HALF_MODEL: u32 = 3011;
 /// First value reference of the anatomy parameters.
 pub const VR_ANATOMY_BASE: u32 = 3100;
 /// First value reference of the material and damping parameters.
@@ -288,6 +291,8 @@ pub enum Parameter {
     SceneLipTeethContact,
     /// `mesh.level`.
     MeshLevel,
+    /// `mesh.halfModel`.
+    MeshHalfModel,
     /// `anatomy.<name>`: position in [`ANATOMY_RANGES`].
     Anatomy(usize),
     /// `material.c10`.
@@ -373,6 +378,7 @@ impl Parameter {
             Parameter::SceneLipLipContact => B(c.scene.lip_lip_contact),
             Parameter::SceneLipTeethContact => B(c.scene.lip_teeth_contact),
             Parameter::MeshLevel => I(c.level as i32),
+            Parameter::MeshHalfModel => B(c.half_model),
             Parameter::Anatomy(i) => R((ANATOMY_RANGES[i].1)(&c.anatomy)),
             Parameter::C10 => R(t.c10),
             Parameter::C01 => R(t.c01),
@@ -418,6 +424,7 @@ impl Parameter {
                 c.level = MeshLevel::from_index(i.into())
                     .ok_or_else(|| format!("unknown mesh level {i} (expected 0, 1, 2 or 3)"))?
             }
+            Parameter::MeshHalfModel => c.half_model = b,
             Parameter::Anatomy(k) => *anatomy_field(&mut c.anatomy, ANATOMY_RANGES[k].0) = r,
             Parameter::C10 => t.c10 = r,
             Parameter::C01 => t.c01 = r,
@@ -613,6 +620,11 @@ impl ModelTable {
             v.push(parameter(*p, VR_SCENE_BASE + i as u32, &defaults));
         }
         v.push(parameter(Parameter::MeshLevel, VR_MESH_LEVEL, &defaults));
+        v.push(parameter(
+            Parameter::MeshHalfModel,
+            VR_MESH_HALF_MODEL,
+            &defaults,
+        ));
         for i in 0..ANATOMY_RANGES.len() {
             v.push(parameter(
                 Parameter::Anatomy(i),
@@ -897,6 +909,11 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some(0.0),
             Some(3.0),
             "Mesh resolution: 0 coarse (about 6 mm), 1 default (about 4 mm), 2 fine, 3 reference",
+        ),
+        Parameter::MeshHalfModel => flag(
+            "mesh.halfModel",
+            "Simulate the x >= 0 half with a symmetry plane at the midsagittal plane (every scene is \
+             left-right symmetric; about 2x faster); the outputs are those of the whole face",
         ),
         Parameter::Anatomy(i) => {
             let (name, _, lo, hi) = ANATOMY_RANGES[i];
