@@ -116,8 +116,14 @@ fn compare(n: u32, name: &str, level: MeshLevel) -> ([f64; 6], f64, f64) {
 /// several scan lines.
 #[test]
 fn the_half_model_follows_the_full_model() {
-    for (n, name) in [(2, "U3L2"), (3, "jaw16")] {
-        let (m, x, asymmetry) = compare(n, name, MeshLevel::Coarse);
+    check(&[(2, "U3L2"), (3, "jaw16")], MeshLevel::Coarse);
+}
+
+/// Runs [`compare`] on each case and checks the nodes against the full model's asymmetry and the
+/// metrics against the tolerances above.
+fn check(cases: &[(u32, &str)], level: MeshLevel) {
+    for &(n, name) in cases {
+        let (m, x, asymmetry) = compare(n, name, level);
         assert!(
             x <= asymmetry,
             "{name}: nodes differ by {x} mm, more than the full model's asymmetry {asymmetry} mm"
@@ -140,22 +146,8 @@ fn the_half_model_follows_the_full_model() {
 #[test]
 #[ignore]
 fn the_half_model_follows_the_full_model_at_the_default_level() {
-    for (n, name) in [(2, "U3L2"), (2, "U3L3"), (3, "jaw16")] {
-        let (m, x, asymmetry) = compare(n, name, MeshLevel::Default);
-        assert!(
-            x <= asymmetry,
-            "{name}: nodes {x} mm, asymmetry {asymmetry} mm"
-        );
-        let tolerance = [1e-3, 1e-3, 0.25, 1e-3, 0.05, 1e-3];
-        for ((v, tol), label) in m
-            .iter()
-            .zip(tolerance)
-            .zip(["Pu", "Pl", "W", "H", "A", "jaw"])
-        {
-            assert!(
-                *v <= tol,
-                "{name}: {label} differs by {v} (tolerance {tol})"
-            );
-        }
-    }
+    check(
+        &[(2, "U3L2"), (2, "U3L3"), (3, "jaw16")],
+        MeshLevel::Default,
+    );
 }
