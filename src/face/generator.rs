@@ -228,6 +228,18 @@ impl Geometry {
 
 /// Builds the face model at a mesh level. Validates the anatomy first.
 pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel, AnatomyError> {
+    build_face_part(anatomy, level, false)
+}
+
+/// Builds the face model, or with `half` only its x ≥ 0 half (u ≥ 0): the grid is symmetric
+/// about u = 0 and always has a node column there, so the half is the full model's columns
+/// from the midline outwards, with the same nodes, elements, sets and fibres on that side. The
+/// midline faces (the cut) are left out of `boundary_quads`.
+pub fn build_face_part(
+    anatomy: &AnatomyParams,
+    level: MeshLevel,
+    half: bool,
+) -> Result<FaceModel, AnatomyError> {
     anatomy.validate()?;
     let a = *anatomy;
     let spec = LevelSpec::of(level);
@@ -255,12 +267,16 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
         a.face_bottom_mm,
         spec.outer_edge_mm,
     );
-    let us: Vec<f64> = u_pos
-        .iter()
-        .rev()
-        .map(|u| -u)
-        .chain(u_pos.iter().skip(1).copied())
-        .collect();
+    let us: Vec<f64> = if half {
+        u_pos.clone()
+    } else {
+        u_pos
+            .iter()
+            .rev()
+            .map(|u| -u)
+            .chain(u_pos.iter().skip(1).copied())
+            .collect()
+    };
     let vs: Vec<f64> = v_dn
         .iter()
         .rev()
@@ -465,7 +481,7 @@ pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel
     }
     let mut boundary_quads: Vec<[usize; 4]> = face_count
         .into_values()
-        .filter(|&(_, c)| c == 1)
+        .filter(|&(q, c)| c == 1 && !q.iter().all(|&n| param[n].0 == 0.0))
         .map(|(q, _)| q)
         .collect();
     boundary_quads.sort_unstable();
