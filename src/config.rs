@@ -120,7 +120,7 @@ impl Default for SimulationConfig {
             materials: MaterialParams::default(),
             solver: SolverSettings::default(),
             level: MeshLevel::Default,
-            half_model: false,
+            half_model: true,
         }
     }
 }

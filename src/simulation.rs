@@ -437,7 +437,7 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
     spec.settings = cfg.solver;
     let model = Model::new(spec).map_err(|e| config_error("model", e.to_string()))?;
 
-    let metrics = lip_metrics(&face, half, half);
+    let metrics = lip_metrics(&face, true, half);
     Ok(Built {
         face,
         model,

@@ -89,7 +89,9 @@ fn a_non_positive_bound_is_refused_by_name() {
 }
 
 /// U3L2 at the coarse level with its OO sets switched from 0 to 1 within one 5 ms communication
-/// step at t = 10 ms (the stability report's `step0to1`), run for 100 ms.
+/// step at t = 10 ms (the stability report's `step0to1`), run for 100 ms, on the full model
+/// (where plain rejection refuses it; on the half model the same input completes without
+/// multiplier passes and inverts an element with them, so the scenario is not a test there).
 fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
     let mut case = experiment(2)
         .unwrap()
@@ -103,6 +105,7 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
         ..Default::default()
     };
     base.solver.contact_augmentations = contact_augmentations;
+    base.half_model = false;
     run_case(&base, &case, 0.005).map_err(|e| e.to_string())
 }
 

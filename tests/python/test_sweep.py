@@ -177,9 +177,16 @@ def test_cli_refuses_malformed_file(tmp_path, fmu_file):
 
 
 def test_discarded_case_is_recorded_with_the_fmu_message(fmu_file):
-    # Ring 1, deep layer, to 0.5 within 40 ms inverts an element at mesh level 0: fmi2Discard.
-    (case,) = ls.expand(ls.parse_sweep(sweep_text([1], ["D"], levels=[0.5])))
+    # Full Newton limited to one iteration at a 1e-12 tolerance cannot converge any step, even
+    # halved: a deterministic fmi2Discard (a physical provocation, such as a fast ramp that
+    # inverts an element, depends on the model's details and stopped discarding once contact
+    # got multiplier passes).
+    text = sweep_text([1], ["D"], levels=[0.5]).replace(
+        '"mesh.level" = 0',
+        '"mesh.level" = 0\n"solver.fullNewton" = true\n"solver.maxNewtonIterations" = 1\n'
+        '"solver.tolerance" = 1e-12')
+    (case,) = ls.expand(ls.parse_sweep(text))
     row = ls.run_sweep_case(str(fmu_file), case)
     assert row["status"] == "discard", row
     # The FMU's own message when fmpy's log captured it, else fmpy's refused call after it.
-    assert ("inverted" in row["reason"]) or ("fmi2SetReal failed with status 3" in row["reason"]), row
+    assert any(s in row["reason"] for s in ("Newton", "converge", "fmi2SetReal failed with status 3")), row
