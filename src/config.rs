@@ -46,7 +46,10 @@ pub struct SolverSettings {
     /// Linearly implicit step: how many times a solve that ends deeper than `max_penetration`
     /// updates the contact multipliers at its end positions and is solved again from the step's
     /// start (Uzawa passes of the augmented Lagrangian) before the step is rejected and halved.
-    /// 0 restores plain rejection.
+    /// Default 0 (plain rejection): with 4 passes a 0→1 step input on the full model completes
+    /// (`tests/step_acceptance.rs`), but on the half model with 25–50 ms steps the passes let
+    /// states with |J − 1| up to 1.1 through (`scripts/report-accuracy --quick`, measured), so
+    /// they are opt-in.
     pub contact_augmentations: usize,
 }
 
@@ -60,7 +63,7 @@ impl Default for SolverSettings {
             max_substep_depth: 8,
             mass: MassKind::Lumped,
             max_penetration: 5e-4,
-            contact_augmentations: 4,
+            contact_augmentations: 0,
         }
     }
 }

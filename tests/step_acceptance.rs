@@ -6,6 +6,9 @@ use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::runner::{CaseResult, run_case};
 use lipjaw::scene::experiment;
 
+/// Multiplier passes used where the tests switch them on (the default is 0).
+const PASSES: usize = 4;
+
 /// U3L2 (experiment 2's protocol) at the coarse level with 25 ms steps and communication steps.
 fn u3l2_at_25_ms(max_penetration: f64, contact_augmentations: usize) -> CaseResult {
     let case = experiment(2)
@@ -30,10 +33,7 @@ fn large_steps_that_penetrate_too_deep_are_halved() {
     // Plain rejection (no multiplier passes): the bound is kept by halving.
     let checked = u3l2_at_25_ms(bound, 0);
     // With the default multiplier passes the bound is kept too, with no more sub-steps.
-    let augmented = u3l2_at_25_ms(
-        bound,
-        SimulationConfig::default().solver.contact_augmentations,
-    );
+    let augmented = u3l2_at_25_ms(bound, PASSES);
     eprintln!(
         "25 ms steps: max penetration {:.3} mm unchecked ({} sub-steps), {:.3} mm with a {:.1} mm \
          bound ({} sub-steps)",
@@ -112,7 +112,7 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
 #[test]
 fn contact_augmentation_carries_a_step_input_that_plain_rejection_refuses() {
     let plain = u3l2_step_input(0);
-    let augmented = u3l2_step_input(SimulationConfig::default().solver.contact_augmentations);
+    let augmented = u3l2_step_input(PASSES);
     eprintln!(
         "step input 0 -> 1: without augmentation {:?}; with it {:?}",
         plain.as_ref().map(|r| (r.max_penetration_mm, r.substeps)),

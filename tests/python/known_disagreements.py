@@ -26,6 +26,6 @@ KNOWN_DISAGREEMENTS: dict[str, str] = {
     'T1-W-grows-D': 'level 1: W(D1)=30.380, W(D2)=28.140, W(D3)=28.060, W(D4)=29.440',
     'T2-Pl>Pu-U4L2': 'level 1: Pl(U4L2)=3.172, Pu(U4L2)=4.873',
     'T2-Pl>Pu-U4L3': 'level 1: Pl(U4L3)=4.244, Pu(U4L3)=4.432',
-    'T2-lower-outward-U3': 'level 1: Pl(U3L2)=3.859, Pl(U3L3)=4.731; A(U3L2)=28.633, A(U3L3)=12.744',
+    'T2-lower-outward-U3': 'level 1: Pl(U3L2)=3.859, Pl(U3L3)=4.731; A(U3L2)=28.57, A(U3L3)=12.64',
     'T2-lower-outward-U4': 'level 1: Pl(U4L2)=3.172, Pl(U4L3)=4.244; A(U4L2)=19.234, A(U4L3)=0.000',
 }
