@@ -51,6 +51,10 @@ pub struct SolverSettings {
     /// states with |J − 1| up to 1.1 through (`scripts/report-accuracy --quick`, measured), so
     /// they are opt-in.
     pub contact_augmentations: usize,
+    /// Largest element volume change |V/V₀ − 1| an accepted step may end with (a step beyond it
+    /// is rejected and halved like one that inverts an element). Default 0.5: normal runs stay
+    /// under 0.05 at the default κ; `f64::INFINITY` disables the check.
+    pub max_volume_change: f64,
 }
 
 impl Default for SolverSettings {
@@ -64,6 +68,7 @@ impl Default for SolverSettings {
             mass: MassKind::Lumped,
             max_penetration: 5e-4,
             contact_augmentations: 0,
+            max_volume_change: 0.5,
         }
     }
 }

@@ -232,6 +232,13 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
             format!("{bound} must be > 0 (infinite disables the check)"),
         ));
     }
+    let dv = cfg.solver.max_volume_change;
+    if dv.is_nan() || dv <= 0.0 {
+        return Err(config_error(
+            "solver.maxVolumeChange",
+            format!("{dv} must be > 0 (infinite disables the check)"),
+        ));
+    }
     if cfg.solver.max_newton_iterations == 0 {
         return Err(config_error("solver.maxNewtonIterations", "must be ≥ 1"));
     }

@@ -135,3 +135,38 @@ fn contact_augmentation_carries_a_step_input_that_plain_rejection_refuses() {
         assert!(v.is_finite());
     }
 }
+
+/// U3L2 at the coarse level with a compressible tissue (κ = 1e4 Pa = 4·c10, the stability
+/// report's softest case) and the given volume-change bound.
+fn u3l2_compressible(max_volume_change: f64) -> Result<CaseResult, String> {
+    let case = experiment(2)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == "U3L2")
+        .unwrap();
+    let mut base = SimulationConfig {
+        level: MeshLevel::Coarse,
+        ..Default::default()
+    };
+    base.materials.tissue.bulk_modulus = 1e4;
+    base.solver.max_volume_change = max_volume_change;
+    run_case(&base, &case, 0.005).map_err(|e| e.to_string())
+}
+
+#[test]
+fn no_accepted_state_changes_an_element_volume_beyond_the_bound() {
+    let free = u3l2_compressible(f64::INFINITY).expect("runs without the check");
+    let bound = SimulationConfig::default().solver.max_volume_change;
+    eprintln!(
+        "kappa = 1e4: worst volume change {:.3} unchecked",
+        free.max_volume_change
+    );
+    assert!(
+        free.max_volume_change > bound,
+        "the scenario no longer provokes the bound"
+    );
+    match u3l2_compressible(bound) {
+        Ok(r) => assert!(r.max_volume_change <= bound, "{}", r.max_volume_change),
+        Err(e) => assert!(e.contains("solver.maxVolumeChange"), "{e}"),
+    }
+}

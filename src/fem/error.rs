@@ -92,6 +92,14 @@ pub enum StepError {
         /// Its penetration (m).
         depth: f64,
     },
+    /// A step ended with an element volume change |V/V₀ − 1| beyond
+    /// `SolverSettings::max_volume_change`.
+    VolumeChange {
+        /// The element's index.
+        element: usize,
+        /// Its volume change.
+        change: f64,
+    },
     /// The linear system could not be solved.
     Linear(LinearSolveError),
     /// An input (step size, load, activation) is invalid.
@@ -119,6 +127,11 @@ impl std::fmt::Display for StepError {
                 f,
                 "contact {contributor} penetrates {:.3} mm (solver.maxPenetration)",
                 depth * 1e3
+            ),
+            StepError::VolumeChange { element, change } => write!(
+                f,
+                "element {element} changes its volume by {:.1} % (solver.maxVolumeChange)",
+                change * 1e2
             ),
             StepError::Linear(e) => write!(f, "{e}"),
             StepError::Input { what } => write!(f, "invalid input: {what}"),

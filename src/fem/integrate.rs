@@ -144,6 +144,18 @@ impl Model {
         }
     }
 
+    /// The element with the largest volume change, as a step error.
+    fn volume_change_error(&self) -> StepError {
+        let (mut element, mut change) = (0, 0.0f64);
+        for e in 0..self.elements.len() {
+            let dv = self.element_det_and_volume_change(e).1;
+            if dv > change {
+                (element, change) = (e, dv);
+            }
+        }
+        StepError::VolumeChange { element, change }
+    }
+
     /// Puts (x, q) back at the step's start (xₙ, qₙ) with the prescribed positions of step
     /// fraction `theta` and the attached nodes updated.
     fn restart_attempt(&mut self, theta: f64) {
@@ -180,7 +192,11 @@ impl Model {
                             what: "positions".into(),
                         });
                     }
-                    self.last_inversion_check = Some(self.check_inversion()?);
+                    let (min_det, max_dv) = self.check_inversion()?;
+                    self.last_inversion_check = Some((min_det, max_dv));
+                    if max_dv > self.settings.max_volume_change {
+                        return Err(self.volume_change_error());
+                    }
                     match super::contributor::check_penetration(
                         &self.contributors,
                         &self.x,

@@ -1520,27 +1520,39 @@ impl Model {
     pub(crate) fn check_inversion(&self) -> Result<(f64, f64), StepError> {
         let mut min_det = f64::INFINITY;
         let mut max_dv = 0.0f64;
-        for (e, el) in self.elements.iter().enumerate() {
-            let g = &self.geometry[e];
-            let mut v = 0.0;
-            for gp in 0..8 {
-                let mut f = Mat3::zeros();
-                for a in 0..8 {
-                    f += self.x[el[a]] * g.grad[gp][a].transpose();
-                }
-                let d = f.determinant();
-                if !(d > 0.0) || !d.is_finite() {
-                    return Err(StepError::ElementInverted {
-                        element: e,
-                        det_f: d,
-                    });
-                }
-                min_det = min_det.min(d);
-                v += g.wdet[gp] * d;
+        for e in 0..self.elements.len() {
+            let (d, dv) = self.element_det_and_volume_change(e);
+            if !(d > 0.0) || !d.is_finite() {
+                return Err(StepError::ElementInverted {
+                    element: e,
+                    det_f: d,
+                });
             }
-            max_dv = max_dv.max((v / g.volume - 1.0).abs());
+            min_det = min_det.min(d);
+            max_dv = max_dv.max(dv);
         }
         Ok((min_det, max_dv))
+    }
+
+    /// Element `e`'s smallest det F over its Gauss points (the first non-positive or non-finite
+    /// one if any) and its volume change |V/V₀ − 1|.
+    pub(crate) fn element_det_and_volume_change(&self, e: usize) -> (f64, f64) {
+        let (el, g) = (&self.elements[e], &self.geometry[e]);
+        let mut min_det = f64::INFINITY;
+        let mut v = 0.0;
+        for gp in 0..8 {
+            let mut f = Mat3::zeros();
+            for a in 0..8 {
+                f += self.x[el[a]] * g.grad[gp][a].transpose();
+            }
+            let d = f.determinant();
+            if !(d > 0.0) || !d.is_finite() {
+                return (d, f64::NAN);
+            }
+            min_det = min_det.min(d);
+            v += g.wdet[gp] * d;
+        }
+        (min_det, (v / g.volume - 1.0).abs())
     }
 }
 
