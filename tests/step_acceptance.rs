@@ -9,13 +9,18 @@ use lipjaw::scene::experiment;
 /// Multiplier passes used where the tests switch them on (the default is 0).
 const PASSES: usize = 4;
 
-/// U3L2 (experiment 2's protocol) at the coarse level with 25 ms steps and communication steps.
-fn u3l2_at_25_ms(max_penetration: f64, contact_augmentations: usize) -> CaseResult {
-    let case = experiment(2)
+/// Experiment 2's best rounding case.
+fn u3l2() -> lipjaw::scene::Case {
+    experiment(2)
         .unwrap()
         .into_iter()
         .find(|c| c.name == "U3L2")
-        .unwrap();
+        .unwrap()
+}
+
+/// U3L2 (experiment 2's protocol) at the coarse level with 25 ms steps and communication steps.
+fn u3l2_at_25_ms(max_penetration: f64, contact_augmentations: usize) -> CaseResult {
+    let case = u3l2();
     let mut base = SimulationConfig {
         level: MeshLevel::Coarse,
         ..Default::default()
@@ -93,11 +98,7 @@ fn a_non_positive_bound_is_refused_by_name() {
 /// (where plain rejection refuses it; on the half model the same input completes without
 /// multiplier passes and inverts an element with them, so the scenario is not a test there).
 fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
-    let mut case = experiment(2)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == "U3L2")
-        .unwrap();
+    let mut case = u3l2();
     case.oo_profile = lipjaw::scene::Profile(vec![(0.0, 0.0), (0.01, 0.0), (0.0101, 1.0)]);
     case.duration = 0.1;
     let mut base = SimulationConfig {
@@ -139,11 +140,7 @@ fn contact_augmentation_carries_a_step_input_that_plain_rejection_refuses() {
 /// U3L2 at the coarse level with a compressible tissue (κ = 1e4 Pa = 4·c10, the stability
 /// report's softest case) and the given volume-change bound.
 fn u3l2_compressible(max_volume_change: f64) -> Result<CaseResult, String> {
-    let case = experiment(2)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == "U3L2")
-        .unwrap();
+    let case = u3l2();
     let mut base = SimulationConfig {
         level: MeshLevel::Coarse,
         ..Default::default()
