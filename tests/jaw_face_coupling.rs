@@ -9,6 +9,18 @@ use lipjaw::runner::{COMMUNICATION_STEP, run_case};
 use lipjaw::scene::{Case, JawMuscle, Profile, SceneSpec, experiment, upper_lower_all_layers};
 use lipjaw::simulation::Simulation;
 
+/// The coarse mesh with the dynamic jaw (experiment 3's scene).
+fn coarse_jaw_config() -> SimulationConfig {
+    SimulationConfig {
+        level: MeshLevel::Coarse,
+        scene: SceneSpec {
+            dynamic_jaw: true,
+            ..Default::default()
+        },
+        ..Default::default()
+    }
+}
+
 fn jaw_case(name: &str, oo: f64, muscles: Vec<(JawMuscle, Profile)>) -> Case {
     Case {
         name: name.into(),
@@ -31,14 +43,7 @@ fn scenes_with_the_jaw_at_rest_build_no_jaw() {
     })
     .unwrap();
     assert!(rest.model().bodies().is_empty());
-    let cfg = SimulationConfig {
-        level: MeshLevel::Coarse,
-        scene: SceneSpec {
-            dynamic_jaw: true,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let cfg = coarse_jaw_config();
     let jaw = Simulation::new(cfg).unwrap();
     assert_eq!(jaw.model().bodies().len(), 1);
     assert!(jaw.model().dofs() > rest.model().dofs());
@@ -99,14 +104,7 @@ fn all_jaw_muscles_at_full_activation_complete_within_anatomical_limits() {
 /// lip over them and an element inverted.)
 #[test]
 fn openers_at_full_activation_complete_within_anatomical_limits() {
-    let cfg = SimulationConfig {
-        level: MeshLevel::Coarse,
-        scene: SceneSpec {
-            dynamic_jaw: true,
-            ..Default::default()
-        },
-        ..Default::default()
-    };
+    let cfg = coarse_jaw_config();
     let mut sim = Simulation::new(cfg).unwrap();
     let ramp = Profile::paper_ramp(1.0);
     let (mut widest, mut worst_dv, mut deepest) = (0.0f64, 0.0f64, 0.0f64);
