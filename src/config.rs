@@ -41,8 +41,19 @@ pub struct SolverSettings {
     /// solve leaves any contributor deeper ([`crate::fem::ForceContributor::max_penetration`]) is
     /// rejected and halved like one that inverts an element. Default 5e-4 m (0.5 mm, five times
     /// the 0.1 mm bound for resting contact, so the contact law and its multipliers, not
-    /// the step size, keep normal runs within 0.1 mm); `f64::INFINITY` disables the check.
+    /// the step size, keep normal runs within 0.1 mm; a step input of the OO presses the lips
+    /// 0.1–0.4 mm into the teeth for a few milliseconds before the multipliers catch up, and no
+    /// sub-step avoids that). `f64::INFINITY` disables the check.
     pub max_penetration: f64,
+    /// Largest deepening (m) of a contact's penetration over one linearly implicit step: a step
+    /// whose deepest node ends more than this below the deepest at its start cut through a
+    /// contact that its linearisation at the start did not see, and is rejected and halved.
+    /// Default 1e-4 m (the 0.1 mm): default runs never reach it, while at 25 ms steps
+    /// without it the lower-teeth contact of experiment 3 jumped from 0.13 to 0.50 mm in one
+    /// step and the rebound inflated |J − 1| to 0.37 on the half model (0.03 with it; `lipjaw
+    /// reproduce --experiment 3 --case jaw16 --step-ms 25 --comm-ms 25`). `f64::INFINITY`
+    /// disables the check.
+    pub max_penetration_increase: f64,
     /// Linearly implicit step: how many times a solve that ends deeper than `max_penetration`
     /// updates the contact multipliers at its end positions and is solved again from the step's
     /// start (Uzawa passes of the augmented Lagrangian) before the step is rejected and halved.
@@ -67,6 +78,7 @@ impl Default for SolverSettings {
             max_substep_depth: 8,
             mass: MassKind::Lumped,
             max_penetration: 5e-4,
+            max_penetration_increase: 1e-4,
             contact_augmentations: 0,
             max_volume_change: 0.5,
         }

@@ -11,6 +11,8 @@ const USAGE: &str = "usage:
   lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--case NAME] [--json]
                    [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
                    [--force-length] [--passive-unscaled] [--half-model|--full-model]
+                   [--comm-ms X] [--max-penetration-mm X] [--max-penetration-increase-mm X]
+                   [--max-volume-change X]
                    [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
@@ -103,6 +105,23 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     if let Some(s) = flag(args, "--step-ms") {
         cfg.solver.step_size = s.parse::<f64>().map_err(|e| format!("--step-ms: {e}"))? * 1e-3;
     }
+    if let Some(s) = flag(args, "--max-penetration-mm") {
+        cfg.solver.max_penetration = s
+            .parse::<f64>()
+            .map_err(|e| format!("--max-penetration-mm: {e}"))?
+            * 1e-3;
+    }
+    if let Some(s) = flag(args, "--max-penetration-increase-mm") {
+        cfg.solver.max_penetration_increase = s
+            .parse::<f64>()
+            .map_err(|e| format!("--max-penetration-increase-mm: {e}"))?
+            * 1e-3;
+    }
+    if let Some(s) = flag(args, "--max-volume-change") {
+        cfg.solver.max_volume_change = s
+            .parse::<f64>()
+            .map_err(|e| format!("--max-volume-change: {e}"))?;
+    }
     if let Some(s) = flag(args, "--tolerance") {
         cfg.solver.tolerance = s.parse::<f64>().map_err(|e| format!("--tolerance: {e}"))?;
     }
@@ -132,6 +151,23 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     Ok(())
 }
 
+/// `--comm-ms X`: the communication step (ms) at which inputs are set and metrics sampled, as an
+/// FMI importer would; the default is the FMU's DefaultExperiment step. Internal steps never
+/// cross a communication point, so `--step-ms` larger than this has no effect without it.
+fn comm_step_of(args: &[String]) -> Result<f64, String> {
+    match flag(args, "--comm-ms") {
+        None => Ok(COMMUNICATION_STEP),
+        Some(s) => {
+            let ms: f64 = s.parse().map_err(|e| format!("--comm-ms: {e}"))?;
+            if ms.is_finite() && ms > 0.0 {
+                Ok(ms * 1e-3)
+            } else {
+                Err(format!("--comm-ms: {s} is not a positive time"))
+            }
+        }
+    }
+}
+
 fn set_anatomy(a: &mut lipjaw::anatomy::AnatomyParams, name: &str, v: f64) -> Result<(), String> {
     *a.field_mut(name)
         .ok_or_else(|| format!("unknown anatomy parameter {name:?}"))? = v;
@@ -151,13 +187,13 @@ fn reproduce(args: &[String]) -> Result<(), String> {
     };
     solver_flags(args, &mut base)?;
     let only = flag(args, "--case");
+    let comm_step = comm_step_of(args)?;
     let mut results = Vec::new();
     for c in cases.iter().filter(|c| only.is_none_or(|o| o == c.name)) {
         if !json {
             eprintln!("running {} …", c.name);
         }
-        let r =
-            run_case(&base, c, COMMUNICATION_STEP).map_err(|e| format!("case {}: {e}", c.name))?;
+        let r = run_case(&base, c, comm_step).map_err(|e| format!("case {}: {e}", c.name))?;
         results.push(r);
     }
     let named: Vec<(String, lipjaw::metrics::LipMetrics)> = results

@@ -232,6 +232,13 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
             format!("{bound} must be > 0 (infinite disables the check)"),
         ));
     }
+    let inc = cfg.solver.max_penetration_increase;
+    if inc.is_nan() || inc <= 0.0 {
+        return Err(config_error(
+            "solver.maxPenetrationIncrease",
+            format!("{inc} must be > 0 (infinite disables the check)"),
+        ));
+    }
     let dv = cfg.solver.max_volume_change;
     if dv.is_nan() || dv <= 0.0 {
         return Err(config_error(

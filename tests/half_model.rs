@@ -151,3 +151,60 @@ fn the_half_model_follows_the_full_model_at_the_default_level() {
         MeshLevel::Default,
     );
 }
+
+/// Experiment 3 at 16 mm with 25 ms internal and communication steps at the coarse level: the
+/// large steps cut through the lower-teeth contact, and the half model must still follow the
+/// full one. With the old 0.5 mm penetration bound the half model accepted 0.28 mm deep states
+/// whose rebound left |J − 1| = 0.24 (the full model refused the run): a single step took a
+/// contact from 0.13 to 0.5 mm. The default bound on the deepening per step
+/// (`solver.max_penetration_increase`, 0.1 mm) halves such steps; both models complete and agree.
+#[test]
+fn the_half_model_follows_the_full_model_at_large_steps() {
+    let case = experiment(3)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == "jaw16")
+        .unwrap();
+    let run = |half_model, increase| {
+        let mut cfg = SimulationConfig {
+            level: MeshLevel::Coarse,
+            half_model,
+            ..Default::default()
+        };
+        cfg.solver.step_size = 0.025;
+        cfg.solver.max_penetration_increase = increase;
+        lipjaw::runner::run_case(&cfg, &case, 0.025)
+    };
+    let default = SimulationConfig::default().solver.max_penetration_increase;
+    let unchecked = run(true, f64::INFINITY).unwrap();
+    assert!(
+        unchecked.max_volume_change > 0.1,
+        "the scenario no longer provokes the defect: |J - 1| = {}",
+        unchecked.max_volume_change
+    );
+    let (half, full) = (run(true, default).unwrap(), run(false, default).unwrap());
+    for r in [&half, &full] {
+        assert!(
+            r.max_volume_change < 0.05,
+            "|J - 1| = {}",
+            r.max_volume_change
+        );
+        // Successive steps may each deepen by up to 0.1 mm before the multipliers catch up
+        // (measured 0.13 mm; 0.28 mm unchecked).
+        assert!(r.max_penetration_mm <= 0.15, "{} mm", r.max_penetration_mm);
+    }
+    let (h, f) = (&half.metrics, &full.metrics);
+    let diffs = [
+        (h.upper_protrusion_mm - f.upper_protrusion_mm).abs(),
+        (h.lower_protrusion_mm - f.lower_protrusion_mm).abs(),
+        (h.opening_width_mm - f.opening_width_mm).abs(),
+        (h.opening_height_mm - f.opening_height_mm).abs(),
+        (h.jaw_opening_mm - f.jaw_opening_mm).abs(),
+    ];
+    eprintln!(
+        "25 ms steps, half against full: |dPu|, |dPl|, |dW|, |dH|, |djaw| = {diffs:.3?} mm, |dA| = {:.2} mm2",
+        (h.opening_area_mm2 - f.opening_area_mm2).abs()
+    );
+    assert!(diffs.iter().all(|&d| d < 0.1), "{diffs:?}");
+    assert!((h.opening_area_mm2 - f.opening_area_mm2).abs() < 3.0);
+}

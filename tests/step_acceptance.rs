@@ -1,6 +1,6 @@
 //! The contact acceptance check of the linearly implicit step (issue 3's contact bound): with
 //! large steps an attempt that ends deeper than `solver.max_penetration` is rejected and halved,
-//! so no accepted state has more; the default bound leaves normal runs untouched.
+//! so no accepted state has more; the default bound (0.1 mm) costs normal runs a sub-step or two.
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::runner::{CaseResult, run_case};
@@ -27,6 +27,8 @@ fn u3l2_at_25_ms(max_penetration: f64, contact_augmentations: usize) -> CaseResu
     };
     base.solver.step_size = 0.025;
     base.solver.max_penetration = max_penetration;
+    // The absolute bound alone (the increase bound has its test in tests/half_model.rs).
+    base.solver.max_penetration_increase = f64::INFINITY;
     base.solver.contact_augmentations = contact_augmentations;
     run_case(&base, &case, 0.025).unwrap()
 }
@@ -63,23 +65,44 @@ fn large_steps_that_penetrate_too_deep_are_halved() {
     assert!(augmented.substeps <= checked.substeps);
 }
 
+/// The default increase bound is the issue's 0.1 mm: at the coarse level the lips of U3L2 close
+/// 0.13 mm deep within one step unchecked, and the default halves that step, at a small change of
+/// the metrics.
 #[test]
-fn the_default_bound_is_finite_and_leaves_a_normal_run_unchanged() {
-    let d = SimulationConfig::default().solver.max_penetration;
+fn the_default_increase_bound_keeps_the_lips_within_a_tenth_of_a_millimetre() {
+    let d = SimulationConfig::default().solver.max_penetration_increase;
     assert!(d.is_finite() && d > 0.0);
-    let case = &experiment(2).unwrap()[0];
+    let case = u3l2();
     let base = SimulationConfig {
         level: MeshLevel::Coarse,
         ..Default::default()
     };
     let mut off = base.clone();
-    off.solver.max_penetration = f64::INFINITY;
+    off.solver.max_penetration_increase = f64::INFINITY;
     let (a, b) = (
-        run_case(&base, case, 0.005).unwrap(),
-        run_case(&off, case, 0.005).unwrap(),
+        run_case(&base, &case, 0.005).unwrap(),
+        run_case(&off, &case, 0.005).unwrap(),
     );
-    assert_eq!(a.substeps, 0);
-    assert_eq!(a.metrics, b.metrics);
+    eprintln!(
+        "default bound: {:.3} mm ({} sub-steps); unchecked {:.3} mm",
+        a.max_penetration_mm, a.substeps, b.max_penetration_mm
+    );
+    assert!(
+        b.max_penetration_mm > 1e3 * d,
+        "the scenario no longer provokes the bound"
+    );
+    assert!(a.max_penetration_mm <= 1e3 * d);
+    assert!(a.substeps <= 3, "{} sub-steps", a.substeps);
+    let (x, y) = (&a.metrics, &b.metrics);
+    for (p, q) in [
+        (x.upper_protrusion_mm, y.upper_protrusion_mm),
+        (x.lower_protrusion_mm, y.lower_protrusion_mm),
+        (x.opening_width_mm, y.opening_width_mm),
+        (x.opening_height_mm, y.opening_height_mm),
+    ] {
+        assert!((p - q).abs() < 0.1, "{p} vs {q}");
+    }
+    assert!((x.opening_area_mm2 - y.opening_area_mm2).abs() < 0.5);
 }
 
 #[test]
@@ -92,6 +115,9 @@ fn a_non_positive_bound_is_refused_by_name() {
     let e = lipjaw::simulation::Simulation::new(cfg).err().unwrap();
     assert_eq!(e.parameter, "solver.maxPenetration");
 }
+
+/// Bound of the step-input scenario: 0.5 mm, the default (the increase bound is off in it).
+const STEP_INPUT_BOUND: f64 = 5e-4;
 
 /// U3L2 at the coarse level with its OO sets switched from 0 to 1 within one 5 ms communication
 /// step at t = 10 ms (the stability report's `step0to1`), run for 100 ms, on the full model
@@ -106,6 +132,8 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
         ..Default::default()
     };
     base.solver.contact_augmentations = contact_augmentations;
+    base.solver.max_penetration = STEP_INPUT_BOUND;
+    base.solver.max_penetration_increase = f64::INFINITY;
     base.half_model = false;
     run_case(&base, &case, 0.005).map_err(|e| e.to_string())
 }
@@ -123,7 +151,7 @@ fn contact_augmentation_carries_a_step_input_that_plain_rejection_refuses() {
     );
     assert!(plain.is_err(), "the scenario no longer provokes the bound");
     let r = augmented.expect("the augmented step input completes");
-    let bound_mm = 1e3 * SimulationConfig::default().solver.max_penetration;
+    let bound_mm = 1e3 * STEP_INPUT_BOUND;
     assert!(r.max_penetration_mm <= bound_mm, "{}", r.max_penetration_mm);
     let m = &r.metrics;
     for v in [

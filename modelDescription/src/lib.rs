@@ -167,9 +167,12 @@ pub fn config_from_values(
         };
         let r = x.unwrap_or(0.0);
         match p {
-            Parameter::BulkModulus | Parameter::Density | Parameter::StepSize => {
-                strict(r > 0.0, "positive")?
-            }
+            Parameter::BulkModulus
+            | Parameter::Density
+            | Parameter::StepSize
+            | Parameter::MaxPenetration
+            | Parameter::MaxPenetrationIncrease
+            | Parameter::MaxVolumeChange => strict(r > 0.0, "positive")?,
             Parameter::Tolerance => strict(r > 0.0 && r < 1.0, "in (0, 1)")?,
             Parameter::LambdaStar => strict(r > 1.0, "greater than 1")?,
             _ => {}

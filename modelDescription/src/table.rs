@@ -333,6 +333,14 @@ pub enum Parameter {
     Tolerance,
     /// `solver.maxNewtonIterations`.
     MaxNewtonIterations,
+    /// `solver.maxPenetration`.
+    MaxPenetration,
+    /// `solver.maxPenetrationIncrease`.
+    MaxPenetrationIncrease,
+    /// `solver.maxVolumeChange`.
+    MaxVolumeChange,
+    /// `solver.contactAugmentations`.
+    ContactAugmentations,
 }
 
 impl Parameter {
@@ -361,11 +369,15 @@ impl Parameter {
         Parameter::RayleighBeta,
     ];
     /// Solver block (3300 + position).
-    pub const SOLVER: [Parameter; 4] = [
+    pub const SOLVER: [Parameter; 8] = [
         Parameter::StepSize,
         Parameter::FullNewton,
         Parameter::Tolerance,
         Parameter::MaxNewtonIterations,
+        Parameter::MaxPenetration,
+        Parameter::MaxVolumeChange,
+        Parameter::ContactAugmentations,
+        Parameter::MaxPenetrationIncrease,
     ];
 
     /// The parameter's value in a configuration. `mesh.level` is the level's integer.
@@ -400,6 +412,13 @@ impl Parameter {
             Parameter::Tolerance => R(c.solver.tolerance),
             Parameter::MaxNewtonIterations => {
                 I(i32::try_from(c.solver.max_newton_iterations).unwrap_or(i32::MAX))
+            }
+            // Lengths cross the FMU boundary in mm (the library keeps SI).
+            Parameter::MaxPenetration => R(c.solver.max_penetration * 1e3),
+            Parameter::MaxVolumeChange => R(c.solver.max_volume_change),
+            Parameter::MaxPenetrationIncrease => R(c.solver.max_penetration_increase * 1e3),
+            Parameter::ContactAugmentations => {
+                I(i32::try_from(c.solver.contact_augmentations).unwrap_or(i32::MAX))
             }
         }
     }
@@ -453,6 +472,13 @@ impl Parameter {
             Parameter::MaxNewtonIterations => {
                 c.solver.max_newton_iterations =
                     usize::try_from(i).map_err(|_| format!("iteration limit {i} is negative"))?
+            }
+            Parameter::MaxPenetration => c.solver.max_penetration = r * 1e-3,
+            Parameter::MaxVolumeChange => c.solver.max_volume_change = r,
+            Parameter::MaxPenetrationIncrease => c.solver.max_penetration_increase = r * 1e-3,
+            Parameter::ContactAugmentations => {
+                c.solver.contact_augmentations =
+                    usize::try_from(i).map_err(|_| format!("pass count {i} is negative"))?
             }
         }
         Ok(())
@@ -1027,6 +1053,38 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some(1.0),
             Some(1000.0),
             "Newton iteration limit per internal step before the step is halved",
+        ),
+        Parameter::MaxPenetration => info(
+            "solver.maxPenetration",
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            Some(0.0),
+            None,
+            "Linearly implicit: a step ending with a contact deeper than this (> 0) is rejected and halved",
+        ),
+        Parameter::MaxPenetrationIncrease => info(
+            "solver.maxPenetrationIncrease",
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            Some(0.0),
+            None,
+            "Linearly implicit: a step deepening a contact by more than this (> 0) is rejected and halved",
+        ),
+        Parameter::MaxVolumeChange => dimless(
+            "solver.maxVolumeChange",
+            0.0,
+            "Linearly implicit: a step ending with an element volume change abs(V/V0 - 1) above this (> 0) is rejected and halved",
+        ),
+        Parameter::ContactAugmentations => info(
+            "solver.contactAugmentations",
+            None,
+            None,
+            None,
+            Some(0.0),
+            Some(100.0),
+            "Linearly implicit: contact multiplier updates and re-solves before a too-deep step is halved",
         ),
     }
 }

@@ -40,21 +40,34 @@ pub trait ForceContributor: Send {
 }
 
 /// The acceptance check of a step on contact: `Err` when a contributor's penetration at `x`
-/// exceeds `bound` (m), so the step is rejected and halved.
+/// exceeds `bound` (m), or exceeds its penetration at the step's start (`start`, one entry per
+/// contributor, empty when not checked) by more than `increase` (m), so the step is rejected and
+/// halved.
 pub(crate) fn check_penetration(
     contributors: &[Box<dyn ForceContributor>],
     x: &[Vec3],
     bound: f64,
+    start: &[f64],
+    increase: f64,
 ) -> Result<(), StepError> {
-    if bound == f64::INFINITY {
+    if bound == f64::INFINITY && start.is_empty() {
         return Ok(());
     }
-    for c in contributors {
+    for (k, c) in contributors.iter().enumerate() {
         let depth = c.max_penetration(x);
         if depth > bound || depth.is_nan() {
             return Err(StepError::Penetration {
                 contributor: c.name().to_string(),
                 depth,
+            });
+        }
+        if let Some(&from) = start.get(k)
+            && depth - from > increase
+        {
+            return Err(StepError::PenetrationIncrease {
+                contributor: c.name().to_string(),
+                from,
+                to: depth,
             });
         }
     }

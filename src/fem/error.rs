@@ -92,6 +92,16 @@ pub enum StepError {
         /// Its penetration (m).
         depth: f64,
     },
+    /// A linearly implicit step deepened a contact by more than
+    /// `SolverSettings::max_penetration_increase`.
+    PenetrationIncrease {
+        /// The contributor's name.
+        contributor: String,
+        /// Its penetration at the step's start (m).
+        from: f64,
+        /// Its penetration at the step's end (m).
+        to: f64,
+    },
     /// A step ended with an element volume change |V/V₀ − 1| beyond
     /// `SolverSettings::max_volume_change`.
     VolumeChange {
@@ -127,6 +137,17 @@ impl std::fmt::Display for StepError {
                 f,
                 "contact {contributor} penetrates {:.3} mm (solver.maxPenetration)",
                 depth * 1e3
+            ),
+            StepError::PenetrationIncrease {
+                contributor,
+                from,
+                to,
+            } => write!(
+                f,
+                "contact {contributor} deepens from {:.3} to {:.3} mm in one step \
+                 (solver.maxPenetrationIncrease)",
+                from * 1e3,
+                to * 1e3
             ),
             StepError::VolumeChange { element, change } => write!(
                 f,

@@ -180,6 +180,16 @@ impl Model {
                 // and solve the same step again from its start, up to `contact_augmentations`
                 // times, before rejecting it. Normal runs never enter the loop.
                 let mut pass = 0;
+                // The contacts' depths at the step's start, for the increase bound.
+                let start: Vec<f64> = if self.settings.max_penetration_increase.is_finite() {
+                    let x_n = &self.x_n;
+                    self.contributors
+                        .iter()
+                        .map(|c| c.max_penetration(x_n))
+                        .collect()
+                } else {
+                    Vec::new()
+                };
                 loop {
                     self.assemble(regime, true, true)?;
                     self.solve_newton_direction()?;
@@ -201,6 +211,8 @@ impl Model {
                         &self.contributors,
                         &self.x,
                         self.settings.max_penetration,
+                        &start,
+                        self.settings.max_penetration_increase,
                     ) {
                         Ok(()) => break,
                         Err(e) if pass >= self.settings.contact_augmentations => return Err(e),

@@ -104,6 +104,9 @@ INVALID = [
     ("material.density", -1040.0),
     ("solver.stepSize", 0.0),
     ("solver.tolerance", -1e-6),
+    ("solver.maxPenetration", 0.0),
+    ("solver.maxPenetrationIncrease", -0.1),
+    ("solver.maxVolumeChange", 0.0),
     (lx.MESH_LEVEL_PARAM, 99),
 ]
 
