@@ -256,7 +256,7 @@ impl TissueMaterial {
         let i3 = c.determinant();
         let j = i3.sqrt();
         // Powers of I3 used by the chain rule.
-        let t13 = i3.powf(-1.0 / 3.0);
+        let t13 = inv_cbrt(i3);
         let t23 = t13 * t13;
         let b1 = i1 * t13; // Ī1
         let b2 = i2 * t23; // Ī2
@@ -318,7 +318,7 @@ impl TissueMaterial {
             a0 = fs.a0;
             let i4 = (c * a0).dot(&a0);
             let s4 = i4.sqrt();
-            let t16 = i3.powf(-1.0 / 6.0);
+            let t16 = t13.sqrt(); // I3^(−1/6)
             let lam = s4 * t16; // λ̄
             let (wf, f, df) = fs.law.fibre_energy(lam, fs.activation);
             energy += wf;
@@ -348,26 +348,46 @@ impl TissueMaterial {
 
         let mut tangent = [[0.0; 6]; 6];
         if want_tangent {
+            // ℂ = 4 [Σ_xy Ψ_xy D_x ⊗ D_y + Ψ_2 (I ⊗ I − 𝕀) + Ψ_3 I3 (C⁻¹ ⊗ C⁻¹ − C⁻¹ ⊙ C⁻¹)] with
+            // D_x = ∂I_x/∂C in Voigt order; the first sum as Σ_x D_x ⊗ (Σ_y Ψ_xy D_y), the
+            // invariants the element has (I4 only with a fibre), the upper triangle mirrored.
+            let n_inv = if fibre.is_some() { 4 } else { 3 };
             let mut dv = [[0.0; 6]; 4];
-            for k in 0..4 {
+            for k in 0..n_inv {
                 for (v, &(i, jj)) in VOIGT.iter().enumerate() {
                     dv[k][v] = di[k][(i, jj)];
                 }
             }
-            for (a, &(i, jj)) in VOIGT.iter().enumerate() {
-                for (b, &(k, l)) in VOIGT.iter().enumerate() {
-                    let mut s = 0.0;
-                    for x in 0..4 {
-                        for y in 0..4 {
-                            s += pp[x][y] * dv[x][a] * dv[y][b];
-                        }
+            let mut wv = [[0.0; 6]; 4];
+            for x in 0..n_inv {
+                for b in 0..6 {
+                    let mut acc = 0.0;
+                    for y in 0..n_inv {
+                        acc += pp[x][y] * dv[y][b];
                     }
-                    let delta = |r: usize, q: usize| if r == q { 1.0 } else { 0.0 };
-                    let sym_id = 0.5 * (delta(i, k) * delta(jj, l) + delta(i, l) * delta(jj, k));
-                    s += p[1] * (delta(i, jj) * delta(k, l) - sym_id);
+                    wv[x][b] = acc;
+                }
+            }
+            let ci: [f64; 6] = std::array::from_fn(|v| cinv[VOIGT[v]]);
+            let p2i3 = p[2] * i3;
+            for (a, &(i, jj)) in VOIGT.iter().enumerate() {
+                for (b, &(k, l)) in VOIGT.iter().enumerate().skip(a) {
+                    let mut s = 0.0;
+                    for x in 0..n_inv {
+                        s += dv[x][a] * wv[x][b];
+                    }
+                    // I ⊗ I − 𝕀 (symmetric identity 𝕀_ijkl = ½(δ_ik δ_jl + δ_il δ_jk)).
+                    let ii = if a < 3 && b < 3 { 1.0 } else { 0.0 };
+                    let sym_id = if a == b {
+                        if a < 3 { 1.0 } else { 0.5 }
+                    } else {
+                        0.0
+                    };
+                    s += p[1] * (ii - sym_id);
                     let odot = 0.5 * (cinv[(i, k)] * cinv[(jj, l)] + cinv[(i, l)] * cinv[(jj, k)]);
-                    s += p[2] * i3 * (cinv[(i, jj)] * cinv[(k, l)] - odot);
+                    s += p2i3 * (ci[a] * ci[b] - odot);
                     tangent[a][b] = 4.0 * s;
+                    tangent[b][a] = 4.0 * s;
                 }
             }
         }
@@ -377,6 +397,25 @@ impl TissueMaterial {
             tangent,
         }
     }
+}
+
+/// x^(−1/3) to within 1 ulp for positive normal x: an initial guess from the exponent bits
+/// (within 3.7 %) and four Newton steps y ← y + y (1 − x y³)/3, each squaring the relative error
+/// (written as a small correction, so exact cubes such as 1 and 8 come out exact).
+/// `powf` (glibc) and `cbrt` (a correctly rounded software routine here) were together 11–15 % of
+/// a coarse-level run; this is a few nanoseconds. Other x fall back to `powf`.
+#[inline]
+pub fn inv_cbrt(x: f64) -> f64 {
+    if !x.is_normal() || x < 0.0 {
+        return x.powf(-1.0 / 3.0);
+    }
+    // ≈ 4/3 of the bits of 1.0, tuned for the smallest largest error of the guess.
+    const MAGIC: u64 = 0x553f_0000_0000_0000;
+    let mut y = f64::from_bits(MAGIC - x.to_bits() / 3);
+    for _ in 0..4 {
+        y += y * (1.0 - x * y * y * y) / 3.0;
+    }
+    y
 }
 
 /// Blemker's optimal fibre stretch, taken as the rest length (the OO is near optimal at rest).

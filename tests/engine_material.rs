@@ -273,3 +273,18 @@ fn bad_constants_are_named() {
     };
     assert_eq!(m.validate().unwrap_err().parameter, "muscle.lambda_star");
 }
+
+#[test]
+fn inv_cbrt_is_the_inverse_cube_root_to_round_off() {
+    use lipjaw::material::inv_cbrt;
+    let mut worst = 0.0f64;
+    let mut x = 1e-12;
+    while x < 1e12 {
+        worst = worst.max((inv_cbrt(x) * x.cbrt() - 1.0).abs());
+        x *= 1.0137;
+    }
+    assert!(worst < 2e-15, "{worst}");
+    assert_eq!(inv_cbrt(1.0), 1.0);
+    assert_eq!(inv_cbrt(8.0), 0.5);
+    assert!(inv_cbrt(0.0).is_infinite() && inv_cbrt(-1.0).is_nan());
+}
