@@ -15,9 +15,11 @@ at 400 ms and every step size here divides 400 ms, so the held level is reached 
 Grid: a full factorial (4 levels x 6 steps x 4 solver settings x 2 scenes = 192 runs, level 3
 taking minutes each) does not fit a 2-core machine, so the sweep is one factor at a time around the
 defaults (level 1, 5 ms, linearly implicit) plus a refinement chain to the reference. The reference
-is the finest combination that ran: ideally level 3, 1 ms, full Newton 1e-8. Its neighbours one notch
-coarser (one level coarser; the next step size up) are run too and their differences from the
-reference are reported as the convergence argument.
+is level 3 at 2.5 ms, linearly implicit (a level-3 run costs about 90 s per 5 ms of step size on
+one core, full Newton 3-4x more, so Newton and 1 ms at level 3 do not fit). Its neighbours one notch
+coarser (level 2 at 2.5 ms; level 3 at 5 ms) are run too and their differences from the reference
+are reported as the convergence argument; the linearly implicit step's own error is shown on level
+1 against full Newton 1e-8 at the same 2.5 ms.
 
 Error measures (per scene): for each metric m, |m - m_ref| and |m - m_paper|; the scalar used for the
 figure and the Pareto front is the largest length error over Pu, Pl, W, H (and the jaw opening in
@@ -97,11 +99,14 @@ def full_grid() -> tuple[list[Combo], Combo, list[Combo]]:
     for lev in (0, 1):  # Newton tolerances at the default step
         for tol in TOLS:
             c.add(Combo(lev, 5.0, "N", tol))
-    for s in (1.0, 10.0, 25.0, 50.0):  # Newton step sizes at level 1
+    for s in (1.0, 2.5, 10.0, 25.0, 50.0):  # Newton step sizes at level 1
         c.add(Combo(1, s, "N", 1e-6))
-    ref = Combo(3, 1.0, "N", 1e-8)
-    neighbours = [Combo(2, 1.0, "N", 1e-8), Combo(3, 2.5, "N", 1e-8)]
-    c.update([ref, *neighbours, Combo(2, 5.0, "N", 1e-8), Combo(3, 5.0, "N", 1e-8)])
+    # The linearly implicit step against full Newton at the reference's step, on level 1: the
+    # reference itself is linearly implicit because full Newton at level 3 costs 3-4x more.
+    c.update([Combo(1, 2.5, "N", 1e-8), Combo(1, 2.5, "LI", 1e-6)])
+    ref = Combo(3, 2.5, "LI", 1e-6)
+    neighbours = [Combo(2, 2.5, "LI", 1e-6), Combo(3, 5.0, "LI", 1e-6)]
+    c.update([ref, *neighbours])
     return sorted(c, key=Combo.fineness), ref, neighbours
 
 

@@ -1,6 +1,9 @@
 //! Sparse symmetric linear solves on faer's low-level Cholesky: the symbolic factorisation (AMD
 //! ordering, supernodal or simplicial chosen by faer) is computed once per sparsity pattern; each
-//! numeric factorisation writes into reused buffers.
+//! numeric factorisation writes into reused buffers. The AMD permutation is applied by a
+//! precomputed gather of the values into the permuted pattern (faer's general permutation of a
+//! self-adjoint matrix, redone at every factorisation, was 4 % of a coarse-level run), and the
+//! factorisation then runs on the permuted matrix with the identity ordering.
 //!
 //! Route: LLᵀ first. A matrix that is not positive definite (faer's `NonPositivePivot`, e.g. a
 //! tangent past a buckling point or with strong compression) falls back to LDLᵀ on the same
@@ -11,8 +14,8 @@ use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
 use faer::linalg::cholesky::llt::factor::LltRegularization;
 use faer::sparse::linalg::cholesky::{
-    CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky, SymmetricOrdering,
-    factorize_symbolic_cholesky,
+    CholeskySymbolicParams, LdltRef, LltRef, SymbolicCholesky, SymbolicCholeskyRaw,
+    SymmetricOrdering, factorize_symbolic_cholesky,
 };
 use faer::sparse::{SparseColMatRef, SymbolicSparseColMatRef};
 use faer::{Conj, MatMut, Par, Side};
@@ -57,9 +60,18 @@ pub enum FactorKind {
 /// A symmetric sparse solver for one fixed pattern (lower triangle, CSC, sorted rows).
 pub struct SymmetricSolver {
     n: usize,
+    /// The permuted pattern (lower triangle, CSC, sorted rows).
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
+    /// Entry k of the caller's pattern is entry `slot[k]` of the permuted one.
+    slot: Vec<usize>,
+    /// Which triangle the permuted pattern stores (the one faer's numeric factorisation reads).
+    side: Side,
+    /// Elimination order: position i of the permuted system is unknown `fwd[i]`.
+    fwd: Vec<usize>,
     symbolic: SymbolicCholesky<usize>,
+    permuted_values: Vec<f64>,
+    permuted_rhs: Vec<f64>,
     l_values: Vec<f64>,
     mem: MemBuffer,
     kind: Option<FactorKind>,
@@ -72,14 +84,39 @@ impl SymmetricSolver {
         col_ptr: Vec<usize>,
         row_idx: Vec<usize>,
     ) -> Result<Self, LinearSolveError> {
+        let symbolic_error = |e| LinearSolveError::Symbolic(format!("{e:?}"));
         let sym = SymbolicSparseColMatRef::new_checked(n, n, &col_ptr, None, &row_idx);
-        let symbolic = factorize_symbolic_cholesky(
+        let amd = factorize_symbolic_cholesky(
             sym,
             Side::Lower,
             SymmetricOrdering::Amd,
             CholeskySymbolicParams::default(),
         )
-        .map_err(|e| LinearSolveError::Symbolic(format!("{e:?}")))?;
+        .map_err(symbolic_error)?;
+        let (fwd, inv): (Vec<usize>, Vec<usize>) = match amd.perm() {
+            Some(p) => {
+                let (f, i) = p.arrays();
+                (f.to_vec(), i.to_vec())
+            }
+            None => ((0..n).collect(), (0..n).collect()),
+        };
+        // faer's symbolic analysis with the identity ordering reads the upper triangle; its
+        // numeric factorisation wants the lower one (supernodal) or the upper one (simplicial).
+        let (u_col_ptr, u_row_idx, _) = permuted_pattern(&col_ptr, &row_idx, &inv, true);
+        let usym = SymbolicSparseColMatRef::new_checked(n, n, &u_col_ptr, None, &u_row_idx);
+        let symbolic = factorize_symbolic_cholesky(
+            usym,
+            Side::Upper,
+            SymmetricOrdering::Identity,
+            CholeskySymbolicParams::default(),
+        )
+        .map_err(symbolic_error)?;
+        let side = match symbolic.raw() {
+            SymbolicCholeskyRaw::Supernodal(_) => Side::Lower,
+            SymbolicCholeskyRaw::Simplicial(_) => Side::Upper,
+        };
+        let (p_col_ptr, p_row_idx, slot) =
+            permuted_pattern(&col_ptr, &row_idx, &inv, side == Side::Upper);
         let req = StackReq::any_of(&[
             symbolic.factorize_numeric_llt_scratch::<f64>(Par::Seq, Default::default()),
             symbolic.factorize_numeric_ldlt_scratch::<f64>(Par::Seq, Default::default()),
@@ -88,8 +125,13 @@ impl SymmetricSolver {
         let l_values = vec![0.0; symbolic.len_val()];
         Ok(Self {
             n,
-            col_ptr,
-            row_idx,
+            permuted_values: vec![0.0; p_row_idx.len()],
+            permuted_rhs: vec![0.0; n],
+            col_ptr: p_col_ptr,
+            row_idx: p_row_idx,
+            slot,
+            side,
+            fwd,
             symbolic,
             l_values,
             mem: MemBuffer::new(req),
@@ -107,8 +149,18 @@ impl SymmetricSolver {
         self.row_idx.len()
     }
 
-    /// Numeric factorisation of the matrix with these values (same order as `row_idx`).
+    /// Number of stored entries of the factor.
+    pub fn factor_nnz(&self) -> usize {
+        self.symbolic.len_val()
+    }
+
+    /// Numeric factorisation of the matrix with these values (in the order of the `row_idx`
+    /// given to [`SymmetricSolver::new`]).
     pub fn factorize(&mut self, values: &[f64]) -> Result<FactorKind, LinearSolveError> {
+        for (&v, &j) in values.iter().zip(&self.slot) {
+            self.permuted_values[j] = v;
+        }
+        let values = &self.permuted_values;
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(
                 self.n,
@@ -124,7 +176,7 @@ impl SymmetricSolver {
         let llt = self.symbolic.factorize_numeric_llt(
             &mut self.l_values,
             a,
-            Side::Lower,
+            self.side,
             LltRegularization::default(),
             Par::Seq,
             stack,
@@ -138,7 +190,7 @@ impl SymmetricSolver {
         let ldlt = self.symbolic.factorize_numeric_ldlt(
             &mut self.l_values,
             a,
-            Side::Lower,
+            self.side,
             LdltRegularization::default(),
             Par::Seq,
             stack,
@@ -161,7 +213,10 @@ impl SymmetricSolver {
             .kind
             .ok_or(LinearSolveError::Singular { pivot: None })?;
         let n = self.n;
-        let mat = MatMut::from_column_major_slice_mut(rhs, n, 1);
+        for (p, &old) in self.permuted_rhs.iter_mut().zip(&self.fwd) {
+            *p = rhs[old];
+        }
+        let mat = MatMut::from_column_major_slice_mut(&mut self.permuted_rhs, n, 1);
         let stack = MemStack::new(&mut self.mem);
         match kind {
             FactorKind::Llt => LltRef::new(&self.symbolic, &self.l_values)
@@ -169,10 +224,122 @@ impl SymmetricSolver {
             FactorKind::Ldlt => LdltRef::new(&self.symbolic, &self.l_values)
                 .solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack),
         }
+        for (&p, &old) in self.permuted_rhs.iter().zip(&self.fwd) {
+            rhs[old] = p;
+        }
         if rhs.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {
             Err(LinearSolveError::Singular { pivot: None })
+        }
+    }
+}
+
+/// The pattern (`col_ptr`, `row_idx`, lower triangle) permuted by `inv` (unknown → position),
+/// stored as its upper or lower triangle (CSC, sorted rows), and where each entry went.
+fn permuted_pattern(
+    col_ptr: &[usize],
+    row_idx: &[usize],
+    inv: &[usize],
+    upper: bool,
+) -> (Vec<usize>, Vec<usize>, Vec<usize>) {
+    let n = inv.len();
+    let mut entries: Vec<(usize, usize, usize)> = Vec::with_capacity(row_idx.len());
+    for c in 0..n {
+        for (k, &r) in row_idx
+            .iter()
+            .enumerate()
+            .take(col_ptr[c + 1])
+            .skip(col_ptr[c])
+        {
+            let (a, b) = (inv[r].min(inv[c]), inv[r].max(inv[c]));
+            // (column, row): the upper triangle has row ≤ column.
+            entries.push(if upper { (b, a, k) } else { (a, b, k) });
+        }
+    }
+    entries.sort_unstable();
+    let mut p_col_ptr = vec![0usize; n + 1];
+    let mut p_row_idx = Vec::with_capacity(entries.len());
+    let mut slot = vec![0usize; entries.len()];
+    for (j, &(c, r, k)) in entries.iter().enumerate() {
+        p_col_ptr[c + 1] += 1;
+        p_row_idx.push(r);
+        slot[k] = j;
+    }
+    for c in 0..n {
+        p_col_ptr[c + 1] += p_col_ptr[c];
+    }
+    (p_col_ptr, p_row_idx, slot)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    /// The 7-point Laplacian (plus the identity) of an m×m×m grid: lower triangle, CSC.
+    fn grid(m: usize) -> (usize, Vec<usize>, Vec<usize>, Vec<f64>) {
+        let n = m * m * m;
+        let id = |i: usize, j: usize, k: usize| (i * m + j) * m + k;
+        let (mut cp, mut ri, mut v) = (vec![0], Vec::new(), Vec::new());
+        for i in 0..m {
+            for j in 0..m {
+                for k in 0..m {
+                    let c = id(i, j, k);
+                    let mut col = vec![(c, 7.0)];
+                    if k + 1 < m {
+                        col.push((id(i, j, k + 1), -1.0));
+                    }
+                    if j + 1 < m {
+                        col.push((id(i, j + 1, k), -1.0));
+                    }
+                    if i + 1 < m {
+                        col.push((id(i + 1, j, k), -1.0));
+                    }
+                    col.sort_by_key(|e| e.0);
+                    for (r, x) in col {
+                        ri.push(r);
+                        v.push(x);
+                    }
+                    cp.push(ri.len());
+                }
+            }
+        }
+        (n, cp, ri, v)
+    }
+
+    #[test]
+    fn the_permuted_solve_is_the_amd_factor_and_solves_the_system() {
+        for m in [3, 9] {
+            let (n, cp, ri, v) = grid(m);
+            let amd = factorize_symbolic_cholesky(
+                SymbolicSparseColMatRef::new_checked(n, n, &cp, None, &ri),
+                Side::Lower,
+                SymmetricOrdering::Amd,
+                CholeskySymbolicParams::default(),
+            )
+            .unwrap();
+            let mut s = SymmetricSolver::new(n, cp.clone(), ri.clone()).unwrap();
+            assert_eq!(s.factor_nnz(), amd.len_val(), "m = {m}");
+            assert_eq!(s.factorize(&v).unwrap(), FactorKind::Llt);
+            let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
+            // b = A x with A symmetric from its lower triangle.
+            let mut b = vec![0.0; n];
+            for c in 0..n {
+                for k in cp[c]..cp[c + 1] {
+                    let r = ri[k];
+                    b[r] += v[k] * x[c];
+                    if r != c {
+                        b[c] += v[k] * x[r];
+                    }
+                }
+            }
+            s.solve_in_place(&mut b).unwrap();
+            let err = b
+                .iter()
+                .zip(&x)
+                .map(|(a, e)| (a - e).abs())
+                .fold(0.0, f64::max);
+            assert!(err < 1e-12, "m = {m}: {err}");
         }
     }
 }
