@@ -187,3 +187,22 @@ def test_named_stability_case(fmu, level, name):
     assert 0 <= r["max_penetration_mm"] < rs.PEN_BOUND, r
     for k, v in r.get("final", {}).items():
         assert math.isfinite(v), (k, v)
+
+
+def test_half_model_follows_full_model_at_25_ms_steps(fmu):
+    """jaw16 with 25 ms steps at the coarse level: the half model's large-step defect (a contact
+    deepening 0.13 -> 0.5 mm in one step, whose rebound inflated |J - 1| to 0.24-0.37 on the half
+    model only) is gone with solver.maxPenetrationIncrease; the two models take different
+    sub-steps, so they agree to the 25 ms step's own error."""
+    base = dict(rs.cases(fmu.vars)["jaw16 step=25ms"])
+    finals = []
+    for half in (True, False):
+        case = dict(base, params={**base["params"], "mesh.halfModel": half})
+        r = rs.child({"fmu_dir": str(fmu.dir), "level": 0, "case": case})
+        assert r["outcome"] == "OK", f"half={half}: {r['outcome']}: {r['detail']}"
+        assert r["max_volume_change"] < 0.05, (half, r["max_volume_change"])
+        finals.append(r["final"])
+    h, f = finals
+    for k in ("Pu", "Pl", "W", "H", "jaw_opening"):
+        assert abs(h[k] - f[k]) < 0.3, (k, h[k], f[k])
+    assert abs(h["A"] - f["A"]) < 8.0, (h["A"], f["A"])
