@@ -17,6 +17,7 @@ const USAGE: &str = "usage:
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
   lipjaw outline --experiment N --case NAME [--level L]
+  lipjaw ring-mechanics --experiment N --case NAME [--level L] [--anatomy name=value]...
   lipjaw mesh [--level L]
   lipjaw bench-cube --case P|M --n 4|8 [--json]";
 
@@ -449,6 +450,82 @@ fn outline(args: &[String]) -> Result<(), String> {
     Ok(())
 }
 
+/// How an activated OO ring loads the face at the end of a case, as JSON (lengths in mm, forces
+/// in mN): per active OO element its rest centre and its fibre stretch |F a0| and volume ratio
+/// J at the element centre (where the ring shortens), and, on the half model (the default), the
+/// x-force the midsagittal symmetry plane exerts on the half face per midline node row, summed
+/// through the depth (negative: tension across the midline, positive: compression), by rest
+/// height. The rows show how the ring's tension crossing the midline is balanced within the
+/// lip: tension in the ring's rows against compression in the rows above or below it is an
+/// in-plane bending couple, which bends the lip towards the opening when the ring lies on the
+/// lip's far side of the compressed rows (peripheral rings) and away from it when the ring is
+/// at the margin (README, "Limitations").
+fn ring_mechanics(args: &[String]) -> Result<(), String> {
+    use lipjaw::runner::apply_inputs;
+    use lipjaw::simulation::Simulation;
+    let (case, cfg) = one_case(args)?;
+    let mut sim = Simulation::new(cfg).map_err(|e| e.to_string())?;
+    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
+    for k in 0..steps {
+        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
+        sim.advance(COMMUNICATION_STEP).map_err(|e| e.to_string())?;
+    }
+    let f = sim.face();
+    let x = sim.positions();
+    let x0 = &f.mesh.nodes;
+    let grad = lipjaw::fem::hex8::shape_gradients(&[0.0; 3]);
+    let mut elements = Vec::new();
+    for (e, nodes) in f.mesh.elements.iter().enumerate() {
+        let Some(set) = f.element_oo[e] else { continue };
+        if !case.oo_sets.contains(&set) {
+            continue;
+        }
+        let (mut j0, mut j1) = (lipjaw::Mat3::zeros(), lipjaw::Mat3::zeros());
+        let mut c = lipjaw::Vec3::zeros();
+        for (a, &n) in nodes.iter().enumerate() {
+            for d in 0..3 {
+                for r in 0..3 {
+                    j0[(r, d)] += x0[n][r] * grad[a][d];
+                    j1[(r, d)] += x[n][r] * grad[a][d];
+                }
+            }
+            c += x0[n] / 8.0;
+        }
+        let inv = j0.try_inverse().ok_or("degenerate rest element")?;
+        let def = j1 * inv;
+        elements.push(serde_json::json!({
+            "set": set.to_string(),
+            "rest_centre": [c.x * 1e3, c.y * 1e3, c.z * 1e3],
+            "fibre_stretch": (def * f.fibre[e]).norm(),
+            "J": def.determinant(),
+        }));
+    }
+    let mut rows: std::collections::BTreeMap<i64, Vec<usize>> = Default::default();
+    if sim.config().half_model {
+        for (n, p) in x0.iter().enumerate().take(f.face_nodes) {
+            if p.x == 0.0 {
+                rows.entry((p.y * 1e5).round() as i64).or_default().push(n);
+            }
+        }
+    }
+    let midline: Vec<[f64; 2]> = rows
+        .iter()
+        .map(|(&y, ns)| [y as f64 * 1e-2, sim.model().reaction_force(ns).x * 1e3])
+        .collect();
+    let m = sim.metrics();
+    println!(
+        "{}",
+        serde_json::json!({
+            "case": case.name,
+            "metrics": {"Pu": m.upper_protrusion_mm, "Pl": m.lower_protrusion_mm,
+                "W": m.opening_width_mm, "H": m.opening_height_mm, "A": m.opening_area_mm2},
+            "elements": elements,
+            "midline_rest_y_mm_x_force_mN": midline,
+        })
+    );
+    Ok(())
+}
+
 fn mesh(args: &[String]) -> Result<(), String> {
     let levels = match flag(args, "--level") {
         Some(_) => vec![level_of(args)?],
@@ -473,6 +550,7 @@ fn main() -> ExitCode {
         Some("mesh") => mesh(&args[2..]),
         Some("run") => run(&args[2..]),
         Some("outline") => outline(&args[2..]),
+        Some("ring-mechanics") => ring_mechanics(&args[2..]),
         Some("calibrate-jaw") => calibrate_jaw(&args[2..]),
         Some("bench-cube") => {
             return match lipjaw::fem::bench_cube::cli(&args[2..]) {
