@@ -16,8 +16,7 @@
 //!
 //! Both use the same law as [`super::NodeToSurfaceContact`]: stiffness k = ε·A per node, a
 //! quadratic onset of width δ, and an augmented-Lagrangian multiplier updated when a step is
-//! accepted, so a resting contact's penetration goes to zero. The lip pairs put the onset on the
-//! penetration side (see `PairedNodeContact::s`), so that lips that touch cover each other.
+//! accepted, so a resting contact's penetration goes to zero.
 
 use super::ContactParams;
 use crate::fem::{ForceContributor, GradientSink};
@@ -444,17 +443,9 @@ impl PairedNodeContact {
         }
     }
 
-    /// s = λ/k − g − δ/2: the law's quadratic onset lies on the penetration side of the
-    /// partners' contact (the force starts at g = 0, not at g = δ/2). Touching lips then rest
-    /// on or within δ/2 of each other instead of δ/2 apart: the mesh's lips that coincide at
-    /// rest (between the rest opening and the mouth corners) are in equilibrium there, and two
-    /// margins in contact cover each other in the frontal projection. With the onset outside
-    /// (s = λ/k − g), the law pushed every coincident pair apart at t = 0 with k·δ/8 and left
-    /// lightly pressed lips 0.01 mm apart: a slit the lip-opening metric counted as open (S1 at
-    /// level 0: W 31.9 mm, of which the slit added 2.6 mm beyond the lens).
     fn s(&self, x: &[Vec3], i: usize) -> f64 {
         let (u, l) = self.pairs[i];
-        self.lambda[i] / self.k[i] - (x[u].y - x[l].y) - 0.5 * self.delta
+        self.lambda[i] / self.k[i] - (x[u].y - x[l].y)
     }
 }
 
@@ -646,57 +637,6 @@ mod tests {
                 .0;
             assert!((g - prev).abs() < 5e-5, "jump {prev} → {g}");
             prev = g;
-        }
-    }
-
-    /// Records the largest gradient a contributor writes.
-    struct MaxGradient(f64);
-    impl GradientSink for MaxGradient {
-        fn add_gradient(&mut self, _node: usize, g: Vec3) {
-            self.0 = self.0.max(g.norm());
-        }
-        fn add_hessian(&mut self, _i: usize, _j: usize, _h: &Mat3) {}
-    }
-
-    #[test]
-    fn paired_lips_that_coincide_at_rest_are_in_equilibrium_and_touch_within_the_onset() {
-        let params = ContactParams::default();
-        let mut c = PairedNodeContact::new("lips", vec![(0, 1)], &[1e-5], params);
-        // Coincident partners (the lips touching beyond the rest opening): no force.
-        let x = [Vec3::new(0.01, 0.0, 0.0), Vec3::new(0.01, 0.0, 0.0)];
-        let mut sink = MaxGradient(0.0);
-        c.add_contributions(&x, &mut sink);
-        assert_eq!(sink.0, 0.0, "force on coincident partners");
-        // Pressed together by a load F, the multiplier converges to F and the partners overlap
-        // by at most δ/2: they are never left apart, where the frontal projection would see a
-        // slit between them.
-        let k = params.penalty * 1e-5;
-        for load in [1e-6, 1e-3, 0.1] {
-            c.set_state(&[0.0]);
-            let mut gap = 0.0;
-            for _ in 0..200 {
-                // The lower partner at rest, the upper pushed down by `load`: the gap where
-                // the contact force equals the load for the current multiplier.
-                let (mut lo, mut hi) = (-1e-3, 1e-3);
-                for _ in 0..200 {
-                    let g = 0.5 * (lo + hi);
-                    let xs = [Vec3::new(0.0, g, 0.0), Vec3::zeros()];
-                    let f = law(k, c.delta, c.s(&xs, 0)).0;
-                    if f > load { lo = g } else { hi = g }
-                }
-                gap = 0.5 * (lo + hi);
-                c.accept_step(&[Vec3::new(0.0, gap, 0.0), Vec3::zeros()]);
-            }
-            assert!(
-                (c.lambda[0] - load).abs() < 1e-6 * load.max(1e-3),
-                "λ {}",
-                c.lambda[0]
-            );
-            assert!(gap <= 1e-9, "load {load}: partners {gap} m apart");
-            assert!(
-                gap >= -0.5 * params.onset_width - 1e-9,
-                "load {load}: overlap {gap}"
-            );
         }
     }
 }
