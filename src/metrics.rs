@@ -7,7 +7,8 @@
 //!   the upper and lower lip margins at the midline). It is measured exactly per vertical scan
 //!   line (the covered intervals of every projected exterior triangle are merged), with scan lines
 //!   every 0.02 mm: W is its horizontal extent, H its vertical extent, A its area (trapezoidal
-//!   rule). A closed mouth (the centre is covered) gives W = H = A = 0.
+//!   rule). A closed mouth (the centre is covered) gives W = H = A = 0. A scan line's uncovered
+//!   interval thinner than [`CLOSED_SLIT_MM`] counts as covered (lips that touch).
 
 use crate::Vec3;
 use std::cell::RefCell;
@@ -44,6 +45,14 @@ pub struct Opening {
 
 /// Scan-line spacing (mm).
 const SCAN_MM: f64 = 0.02;
+
+/// Narrowest uncovered interval of a scan line that counts as open (mm), the scan-line spacing:
+/// a thinner slit is below the metric's resolution (and far below a rendered image's, on which
+/// the reference measured). Lips that touch beyond the rest opening may separate by a few
+/// micrometres without any contact force; counted as open, such slits carried the opening's
+/// width out to the mouth corners (W 48 mm at level 1 with the OO inactive for 0.5 s, against
+/// 31 mm with them closed).
+pub const CLOSED_SLIT_MM: f64 = SCAN_MM;
 
 /// Width of the x bins the projected triangles are sorted into (mm).
 const BIN_MM: f64 = 0.25;
@@ -104,7 +113,7 @@ fn largest_hole(
     for &(lo, hi) in intervals.iter() {
         if lo > reach && reach > f64::NEG_INFINITY {
             let hole = (reach, lo);
-            if hole.0 < want.1 && hole.1 > want.0 {
+            if hole.0 < want.1 && hole.1 > want.0 && hole.1 - hole.0 >= CLOSED_SLIT_MM {
                 best = Some(match best {
                     Some(b) if b.1 - b.0 >= hole.1 - hole.0 => b,
                     _ => hole,
@@ -501,6 +510,35 @@ mod tests {
         let q = [[0, 1, 2, 3], [4, 5, 1, 0]];
         let o = frontal_opening(&x, &tris(&q), Vec3::zeros(), &mut OpeningScratch::default());
         assert_eq!(o, Opening::default());
+    }
+
+    #[test]
+    fn a_slit_below_the_resolution_is_closed() {
+        // Upper and lower lip rectangles 0.01 mm apart over the whole width, 2 mm apart over
+        // the middle 10 mm (a lens between lips that touch beyond it).
+        let mut x = Vec::new();
+        let mut q = Vec::new();
+        let xs: Vec<f64> = (0..=40).map(|i| -0.02 + 0.001 * i as f64).collect();
+        let gap = |x: f64| if x.abs() < 0.005 { 1e-3 } else { 5e-6 };
+        for (i, &xi) in xs.iter().enumerate() {
+            x.push(Vec3::new(xi, gap(xi), 0.0));
+            x.push(Vec3::new(xi, 0.01, 0.0));
+            x.push(Vec3::new(xi, -gap(xi), 0.0));
+            x.push(Vec3::new(xi, -0.01, 0.0));
+            if i > 0 {
+                let (a, b) = (4 * (i - 1), 4 * i);
+                q.push([a, b, b + 1, a + 1]);
+                q.push([a + 3, b + 3, b + 2, a + 2]);
+            }
+        }
+        let o = frontal_opening(&x, &tris(&q), Vec3::zeros(), &mut OpeningScratch::default());
+        assert!(
+            o.width_mm < 10.5,
+            "W {} mm: the 0.01 mm slit counted",
+            o.width_mm
+        );
+        assert!(o.width_mm > 9.0, "W {} mm", o.width_mm);
+        assert!((o.height_mm - 2.0).abs() < 1e-9, "H {}", o.height_mm);
     }
 
     #[test]
