@@ -459,7 +459,7 @@ fn outline(args: &[String]) -> Result<(), String> {
 /// lip: tension in the ring's rows against compression in the rows above or below it is an
 /// in-plane bending couple, which bends the lip towards the opening when the ring lies on the
 /// lip's far side of the compressed rows (peripheral rings) and away from it when the ring is
-/// at the margin (measured: S1 at level 1 carries −0.46 N across the midline in its two node
+/// at the margin (measured: S1 at level 1 carries −0.43 N across the midline in its two node
 /// rows against +0.23 N in the rows above; S4 −0.58 N at 8.5–17.5 mm against +0.13 N below).
 fn ring_mechanics(args: &[String]) -> Result<(), String> {
     use lipjaw::runner::apply_inputs;
