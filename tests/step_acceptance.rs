@@ -116,8 +116,11 @@ fn a_non_positive_bound_is_refused_by_name() {
     assert_eq!(e.parameter, "solver.maxPenetration");
 }
 
-/// Bound of the step-input scenario: 0.5 mm, the default (the increase bound is off in it).
-const STEP_INPUT_BOUND: f64 = 5e-4;
+/// Bound of the step-input scenario: 0.4 mm (the increase bound is off in it). At the default
+/// 0.5 mm, plain rejection completed the input after a round-off-level change (0.492 mm): the
+/// scenario sits on a threshold; with 0.4 mm plain rejection ends in an inverted element and the
+/// multiplier passes carry it (0.36 mm).
+const STEP_INPUT_BOUND: f64 = 4e-4;
 
 /// U3L2 at the coarse level with its OO sets switched from 0 to 1 within one 5 ms communication
 /// step at t = 10 ms (the stability report's `step0to1`), run for 100 ms, on the full model
