@@ -27,7 +27,8 @@ pub struct LipMetrics {
     pub opening_area_mm2: f64,
     /// The lips are closed (no opening around the mouth centre).
     pub closed: bool,
-    /// Jaw opening (mm): upper to lower mid-incisor distance relative to occlusion.
+    /// Jaw opening (mm): how far the lower mid-incisor point has moved from occlusion (the change
+    /// of the upper-to-lower mid-incisor vector; [`crate::jaw::Mandible::opening_mm`]).
     pub jaw_opening_mm: f64,
 }
 

@@ -314,11 +314,13 @@ pub struct Case {
 /// pterygoid together), found by calibration so that the jaw opens by about 10, 16 and 21 mm with
 /// the face attached: `lipjaw calibrate-jaw` bisects the opener activation in the experiment-3
 /// scene (OO upper 3 + lower 2 at 0.5, default mesh level) until the opening at 500 ms is within
-/// 0.25 mm of the target (measured 10.07, 15.77 and 20.92 mm with the calibrated rest opening;
-/// recalibrated when the lower incisors became a surface of their own, which no longer holds the
-/// jaw back by a phantom copy of the upper incisors' face).
+/// 0.25 mm of the target (measured 10.04, 16.09 and 21.20 mm). Recalibrated when the jaw opening
+/// became the lower incisor's displacement ([`crate::jaw::Mandible::opening_mm`]; the old
+/// measure, the change of the incisor distance, needed 0.140625/0.21875/0.359375, which lowered
+/// the incisors by 18.8/24/30 mm). The reference reached 10 mm at 10 % and 16 mm at 20 %
+/// (MODEL.md), a ratio of 2 between the two levels; ours is 1.93 (it was 1.56).
 pub const EXPERIMENT3_OPENER_LEVELS: [(f64, f64); 3] =
-    [(10.0, 0.140625), (16.0, 0.21875), (21.0, 0.359375)];
+    [(10.0, 0.05859375), (16.0, 0.11328125), (21.0, 0.171875)];
 
 /// An experiment's cases.
 pub fn experiment(n: u32) -> Option<Vec<Case>> {

@@ -154,9 +154,10 @@ struct Built {
     jaw: Option<JawProbe>,
 }
 
-/// Reads the jaw opening from the body's coordinates through [`RigidBodyDofs::map_point`].
+/// Reads the jaw opening from the body's coordinates through [`RigidBodyDofs::map_point`]: the
+/// distance the lower mid-incisor point has moved from its rest (occlusion) position (see
+/// [`crate::jaw::Mandible::opening_mm`]).
 struct JawProbe {
-    upper_incisor: Vec3,
     lower_incisor_rest: Vec3,
 }
 
@@ -166,9 +167,7 @@ impl JawProbe {
         let mut jac = vec![Vec3::zeros(); n];
         let mut hess = vec![Vec3::zeros(); n * n];
         let lower = body.map_point(q, &self.lower_incisor_rest, &mut jac, &mut hess);
-        ((self.upper_incisor - lower).norm()
-            - (self.upper_incisor - self.lower_incisor_rest).norm())
-            * 1e3
+        (lower - self.lower_incisor_rest).norm() * 1e3
     }
 }
 
@@ -389,7 +388,6 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
             mandible
         });
         jaw = Some(JawProbe {
-            upper_incisor: face.incisor_points.0,
             lower_incisor_rest: face.incisor_points.1,
         });
     }

@@ -361,3 +361,30 @@ fn the_rotation_stop_sits_at_a_normal_maximal_opening() {
     eprintln!("opening at θ_max = {tmax} rad with the condyle at the crest: {open:.1} mm");
     assert!((35.0..=50.0).contains(&open), "{open} mm");
 }
+
+/// The jaw opening is the lower mid-incisor point's travel from occlusion: zero at rest, growing
+/// from the first millimetre as the jaw lowers (the condyle sliding forward with the pitch), and
+/// never below the vertical mouth opening (the lower incisor's descent). The old measure, the
+/// change of the upper-to-lower incisor distance, went negative first (the lower tip sits above
+/// and behind the upper one) and read 10 mm only at 18.8 mm of descent.
+#[test]
+fn the_jaw_opening_is_the_lower_incisors_travel_and_grows_from_occlusion() {
+    let jaw = default_jaw();
+    let l0 = jaw.lower_incisor_rest();
+    assert!(jaw.opening_mm(&[0.0, 0.0]).abs() < 1e-12);
+    let mut prev = 0.0;
+    for k in 1..=30 {
+        let theta = 0.01 * k as f64;
+        // Forward travel proportional to the pitch, as the openers move the jaw (experiment 3
+        // ends near s = 7.9 mm at θ = 0.17 rad).
+        let q = [0.046 * theta, theta];
+        let open = jaw.opening_mm(&q);
+        let descent = (l0.y - jaw.lower_incisor_point(&q).y) * 1e3;
+        assert!(open > prev, "θ {theta}: {open} mm after {prev} mm");
+        assert!(
+            open >= descent - 1e-9 && descent > 0.0,
+            "θ {theta}: {open} vs {descent}"
+        );
+        prev = open;
+    }
+}

@@ -803,7 +803,7 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             Some("mm"),
             None,
-            "Jaw opening: upper to lower mid-incisor distance relative to occlusion",
+            "Jaw opening: travel of the lower mid-incisor point from occlusion (change of the upper-to-lower mid-incisor vector)",
         ),
         Output::NewtonIterations => (
             "diagnostics.newtonIterations",

@@ -81,9 +81,10 @@ pub struct JawParams {
     /// Overshoot over which the s-limit force blends in (m).
     pub path_limit_onset_m: f64,
     /// Largest pitch θ_max (rad) before the capsule/ligament stop engages; `None` disables it.
-    /// Default 0.5 rad: with the condyle at the crest of the eminence the incisors are then 40 mm
-    /// apart, a normal adult maximal opening (40–55 mm); the openers at full activation with the
-    /// face attached stop short of it (29 mm), the face and the s-limit holding them.
+    /// Default 0.5 rad: with the condyle at the crest of the eminence the lower incisor has then
+    /// moved 47 mm (43 mm vertically), a normal adult maximal opening (40–55 mm); the openers at
+    /// full activation with the face attached stop short of it (37 mm at the coarse level), the
+    /// face and the s-limit holding them.
     pub max_rotation_rad: Option<f64>,
     /// Stiffness of the rotation stop (N·m/rad).
     pub rotation_limit_stiffness: f64,
@@ -268,10 +269,19 @@ impl Mandible {
     pub fn lower_incisor_point(&self, q: &[f64]) -> Vec3 {
         self.kin(q, &self.lower_incisor_rest).x
     }
-    /// Jaw opening (mm): |U − L(q)| − |U − L₀|, zero in occlusion, positive open.
+    /// Jaw opening (mm): |L(q) − L₀|, the change of the interincisal vector U − L from its rest
+    /// (occlusion) value, i.e. how far the lower mid-incisor point has moved; zero in occlusion.
+    /// For the openings of the study (lower incisor going down, condyle forward) it is the
+    /// clinical vertical mouth opening (interincisal distance + overbite) within 0.1 mm at 10 mm
+    /// and a few mm at 40 mm.
+    ///
+    /// Not the change of the distance |U − L(q)| − |U − L₀| (the measure before): with the lower
+    /// incisor tip 3.4 mm above and 5 mm behind the upper one (overbite, overjet) the distance
+    /// first shrinks as the jaw drops, so that measure read −1.0 mm at 2.4 mm of descent, 0 at
+    /// 7 mm and "10 mm" only at 18.8 mm: experiment 3 lowered the jaw almost twice as far as
+    /// its targets say.
     pub fn opening_mm(&self, q: &[f64]) -> f64 {
-        let u = self.upper_incisor;
-        ((u - self.lower_incisor_point(q)).norm() - (u - self.lower_incisor_rest).norm()) * 1e3
+        (self.lower_incisor_point(q) - self.lower_incisor_rest).norm() * 1e3
     }
     /// Upward penetration of the occlusal stop point past its occlusion height (m); positive
     /// means the teeth are pressed into each other.
