@@ -69,7 +69,14 @@ pub struct AnatomyParams {
     /// chin tissue is long enough to stretch and the lower lip follows the jaw less (H 15.1 →
     /// 12.4–13.1 mm at 10 mm jaw opening, level 0), but with the jaw at rest the lips then open
     /// more (upper 3 + lower 2 leaves the rounding range) and the deep-largest order of experiment
-    /// 1 breaks; not adopted (README, "Experiment 3: the lower lip follows the jaw").
+    /// 1 breaks; not adopted (README, "Experiment 3: the lower lip follows the jaw"). (Those
+    /// openings were the old measure, the change of the incisor distance, under which "10 mm"
+    /// lowered the incisors by 18.8 mm.) Re-measured with the jaw opening as the lower incisor's
+    /// travel, openers recalibrated for each variant (level 1, 10/16/21 mm): `faceBottom` 40 +
+    /// attachment 27 gives H 7.9/11.6/14.9 mm (A 122/219/308 mm²), with `restLipGap` 3.5 as
+    /// well H 7.3/10.9/14.3 mm (A 111/208/298), against today's 8.8/13.3/17.2 (146/272/381): the
+    /// longer free chin lets the OO's purse string hold the lower lip 1.5–3 mm higher, but the
+    /// jaw-at-rest costs above are unchanged, so still not adopted.
     pub mandible_attachment_depth_mm: f64,
     /// Exponent p of the canonical OO fibre loop, the superellipse |u/a|^p + |v/b|^p = 1 through
     /// the middle of the rings (dimensionless; not a length). 2 is an ellipse, whose fibres curve
