@@ -102,6 +102,48 @@ fn main() {
         }
         println!("contact {}: total {:.4} N", c.name(), tot);
     }
+    // Forces the supports exert on the tissue (N, y up), by group: the lower rim, the lateral
+    // rim, the deep attachment (mandible); the skull's likewise.
+    {
+        let a = &cfg.anatomy;
+        let r = a.arch_radius_mm * 1e-3;
+        let mut groups: std::collections::BTreeMap<String, Vec<usize>> = Default::default();
+        for n in 0..face.face_nodes {
+            let role = face.node_role[n];
+            if role == lipjaw::face::NodeRole::Free {
+                continue;
+            }
+            let p = rest[n];
+            let u = r * p.x.atan2(p.z + r) * 1e3;
+            let g = if (p.y * 1e3 + a.face_bottom_mm).abs() < 1e-6
+                || (p.y * 1e3 - a.face_top_mm).abs() < 1e-6
+            {
+                "bottom/top rim"
+            } else if (u.abs() - a.face_half_width_mm).abs() < 1e-6 {
+                "lateral rim"
+            } else {
+                "deep attachment"
+            };
+            // Deep (w = 0) when on the deep surface's radius (upper incisors or lower teeth).
+            let rho = (p.x.powi(2) + (p.z + r).powi(2)).sqrt();
+            let on_deep = (rho - r).abs() < 1e-7 || (rho - (r - a.overjet_mm * 1e-3)).abs() < 1e-7;
+            let d = if on_deep { "deep" } else { "outer" };
+            groups
+                .entry(format!("{role:?} {g} {d}"))
+                .or_default()
+                .push(n);
+        }
+        for (g, ns) in &groups {
+            let f = sim.model().reaction_force(ns);
+            println!(
+                "support {g} ({} nodes): F = ({:.3}, {:.3}, {:.3}) N",
+                ns.len(),
+                f.x,
+                f.y,
+                f.z
+            );
+        }
+    }
     let mut lo_up = 0.0;
     let mut lo_lo = 0.0;
     for ((c, n), v) in &lam {

@@ -13,7 +13,7 @@ use lipjaw::Vec3;
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::metrics::LipMetrics;
 use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs};
-use lipjaw::scene::experiment;
+use lipjaw::scene::{Profile, experiment};
 use lipjaw::simulation::{Simulation, lip_metrics};
 use std::collections::HashMap;
 
@@ -152,20 +152,27 @@ fn the_half_model_follows_the_full_model_at_the_default_level() {
     );
 }
 
-/// Experiment 3 at 16 mm with 25 ms internal and communication steps at the coarse level: the
+/// Experiment 3's jaw16 scene with 25 ms internal and communication steps at the coarse level: the
 /// large steps cut through the lower-teeth contact, and the half model must still follow the
 /// full one. With the old 0.5 mm penetration bound the half model accepted 0.28 mm deep states
 /// whose rebound left |J − 1| = 0.24 or, after a round-off change, discarded on a 0.93 mm deep
 /// contact (the full model refused the run): a single step took a
 /// contact from 0.13 to 0.5 mm. The default bound on the deepening per step
 /// (`solver.max_penetration_increase`, 0.1 mm) halves such steps; both models complete and agree.
+///
+/// The openers are held at 0.21875, jaw16's level before the jaw opening became the lower
+/// incisor's travel: the scenario needs that deeper, faster opening (24 mm of incisor travel;
+/// today's jaw16 level, 16 mm, no longer provokes the defect unchecked: |J − 1| = 0.02).
 #[test]
 fn the_half_model_follows_the_full_model_at_large_steps() {
-    let case = experiment(3)
+    let mut case = experiment(3)
         .unwrap()
         .into_iter()
         .find(|c| c.name == "jaw16")
         .unwrap();
+    for (_, p) in case.jaw_muscles.iter_mut() {
+        *p = Profile::paper_ramp(0.21875);
+    }
     let run = |half_model, increase| {
         let mut cfg = SimulationConfig {
             level: MeshLevel::Coarse,
