@@ -108,12 +108,11 @@ fn main() {
         let a = &cfg.anatomy;
         let r = a.arch_radius_mm * 1e-3;
         let mut groups: std::collections::BTreeMap<String, Vec<usize>> = Default::default();
-        for n in 0..face.face_nodes {
+        for (n, &p) in rest.iter().enumerate().take(face.face_nodes) {
             let role = face.node_role[n];
             if role == lipjaw::face::NodeRole::Free {
                 continue;
             }
-            let p = rest[n];
             let u = r * p.x.atan2(p.z + r) * 1e3;
             let g = if (p.y * 1e3 + a.face_bottom_mm).abs() < 1e-6
                 || (p.y * 1e3 - a.face_top_mm).abs() < 1e-6
