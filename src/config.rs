@@ -43,19 +43,27 @@ pub struct SolverSettings {
     /// the 0.1 mm bound for resting contact, so the contact law and its multipliers, not
     /// the step size, keep normal runs within 0.1 mm; a step input of the OO presses the lips
     /// 0.1–0.4 mm into the teeth for a few milliseconds before the multipliers catch up, and no
-    /// sub-step avoids that). `f64::INFINITY` disables the check.
+    /// sub-step avoids that). `f64::INFINITY` disables the check (library and CLI; the FMU takes
+    /// finite values only).
     pub max_penetration: f64,
-    /// Largest deepening (m) of a contact's penetration over one linearly implicit step: a step
-    /// whose deepest node ends more than this below the deepest at its start cut through a
-    /// contact that its linearisation at the start did not see, and is rejected and halved.
-    /// Default 1e-4 m (the 0.1 mm): default runs never reach it, while at 25 ms steps
-    /// without it the lower-teeth contact of experiment 3 jumped from 0.13 to 0.50 mm in one
-    /// step and the rebound inflated |J − 1| to 0.37 on the half model (0.03 with it; `lipjaw
-    /// reproduce --experiment 3 --case jaw16 --step-ms 25 --comm-ms 25`). `f64::INFINITY`
-    /// disables the check.
+    /// Largest deepening (m) of a contact point's penetration over one linearly implicit step: a
+    /// step that leaves a point more than this deeper than at its start cut through a contact
+    /// that its linearisation at the start did not see, and is rejected and halved.
+    /// Checked per contact point ([`crate::fem::ForceContributor::penetrations`]). Default 1e-4 m
+    /// (the 0.1 mm): default runs at level 1 never reach it (at level 0 the all-layer
+    /// cases of experiment 2 halve one step, their lips closing 0.13 mm deep in 5 ms), while at
+    /// 25 ms steps without it the lower-teeth contact of experiment 3 jumped from 0.13 to
+    /// 0.50 mm in one step and the rebound inflated |J − 1| to 0.37 on the half model (at the
+    /// opener level of the old jaw-opening measure; with today's jaw16 0.105 on the full model),
+    /// and a per-contact (deepest node) form of the check still let one node through (half
+    /// model |J − 1| 0.089 against 0.022); with the per-point check the two models give the same
+    /// run (`lipjaw reproduce --experiment 3 --case jaw16 --step-ms 25 --comm-ms 25
+    /// [--full-model]`). `f64::INFINITY` disables the check (library and CLI; the FMU takes
+    /// finite values only, so a large one).
     pub max_penetration_increase: f64,
-    /// Linearly implicit step: how many times a solve that ends deeper than `max_penetration`
-    /// updates the contact multipliers at its end positions and is solved again from the step's
+    /// Linearly implicit step: how many times a solve that ends deeper than `max_penetration` (or
+    /// deepens a contact point by more than `max_penetration_increase`) updates the contact
+    /// multipliers at its end positions and is solved again from the step's
     /// start (Uzawa passes of the augmented Lagrangian) before the step is rejected and halved.
     /// Default 0 (plain rejection): with 4 passes a 0→1 step input on the full model completes
     /// (`tests/step_acceptance.rs`), but on the half model with 25–50 ms steps the passes let

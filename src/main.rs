@@ -191,6 +191,15 @@ fn reproduce(args: &[String]) -> Result<(), String> {
     let comm_step = comm_step_of(args)?;
     let mut results = Vec::new();
     for c in cases.iter().filter(|c| only.is_none_or(|o| o == c.name)) {
+        let steps = c.duration / comm_step;
+        if (steps - steps.round()).abs() > 1e-9 * steps.max(1.0) || steps.round() < 1.0 {
+            return Err(format!(
+                "--comm-ms: {} ms does not divide case {}'s {} ms",
+                comm_step * 1e3,
+                c.name,
+                c.duration * 1e3
+            ));
+        }
         if !json {
             eprintln!("running {} …", c.name);
         }
@@ -461,6 +470,9 @@ fn outline(args: &[String]) -> Result<(), String> {
 /// lip's far side of the compressed rows (peripheral rings) and away from it when the ring is
 /// at the margin (measured: S1 at level 1 carries −0.43 N across the midline in its two node
 /// rows against +0.23 N in the rows above; S4 −0.58 N at 8.5–17.5 mm against +0.13 N below).
+/// The plane force is the residual of the last assembly, i.e. taken at the start of the last
+/// step (t = 495 ms) and including the small inertia of that step; on midline nodes that are
+/// also clamped (skull or mandible) it includes the clamp's reaction.
 fn ring_mechanics(args: &[String]) -> Result<(), String> {
     use lipjaw::runner::apply_inputs;
     use lipjaw::simulation::Simulation;

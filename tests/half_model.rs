@@ -222,3 +222,45 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
     assert!(diffs.iter().all(|&d| d < 0.3), "{diffs:?}");
     assert!((h.opening_area_mm2 - f.opening_area_mm2).abs() < 8.0);
 }
+
+/// Today's jaw16 (the calibrated openers) at level 1 with 25 ms steps: with the per-point
+/// increase bound the half and the full model take the same sub-steps and agree to round-off
+/// (measured: Pl 1.630 both, |J − 1| 0.022); with the deepest-node form of the bound the half
+/// model ended at |J − 1| = 0.089 against the full model's 0.022.
+#[test]
+fn the_half_model_follows_the_full_model_at_large_steps_at_the_default_level() {
+    let case = experiment(3)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == "jaw16")
+        .unwrap();
+    let run = |half_model| {
+        let mut cfg = SimulationConfig {
+            half_model,
+            ..Default::default()
+        };
+        cfg.solver.step_size = 0.025;
+        lipjaw::runner::run_case(&cfg, &case, 0.025).unwrap()
+    };
+    let (half, full) = (run(true), run(false));
+    for r in [&half, &full] {
+        assert!(
+            r.max_volume_change < 0.05,
+            "|J - 1| = {}",
+            r.max_volume_change
+        );
+    }
+    let (h, f) = (&half.metrics, &full.metrics);
+    let d = [
+        h.upper_protrusion_mm - f.upper_protrusion_mm,
+        h.lower_protrusion_mm - f.lower_protrusion_mm,
+        h.opening_width_mm - f.opening_width_mm,
+        h.opening_height_mm - f.opening_height_mm,
+        h.jaw_opening_mm - f.jaw_opening_mm,
+    ];
+    eprintln!(
+        "level 1, 25 ms: half - full = {d:.4?} mm, sub-steps {} / {}",
+        half.substeps, full.substeps
+    );
+    assert!(d.iter().all(|x| x.abs() < 0.05), "{d:?}");
+}

@@ -381,10 +381,15 @@ fn the_jaw_opening_is_the_lower_incisors_travel_and_grows_from_occlusion() {
         let open = jaw.opening_mm(&q);
         let descent = (l0.y - jaw.lower_incisor_point(&q).y) * 1e3;
         assert!(open > prev, "θ {theta}: {open} mm after {prev} mm");
-        assert!(
-            open >= descent - 1e-9 && descent > 0.0,
-            "θ {theta}: {open} vs {descent}"
-        );
+        assert!(descent > 0.0, "θ {theta}: the incisor rose by {}", -descent);
+        // The documented equivalence: up to the study's openings the travel is the vertical
+        // mouth opening (the descent) within 0.1 mm at 10 mm, a little more beyond.
+        if open <= 12.0 {
+            assert!(
+                open - descent < 0.01 * open + 0.05,
+                "θ {theta}: {open} vs {descent}"
+            );
+        }
         prev = open;
     }
 }

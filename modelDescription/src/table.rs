@@ -1070,7 +1070,7 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some("mm"),
             Some(0.0),
             None,
-            "Linearly implicit: a step deepening a contact by more than this (> 0) is rejected and halved",
+            "Linearly implicit: a step that deepens any contact point by more than this (> 0) is rejected and halved",
         ),
         Parameter::MaxVolumeChange => dimless(
             "solver.maxVolumeChange",

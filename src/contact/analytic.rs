@@ -386,12 +386,20 @@ impl ForceContributor for TeethContact {
     }
 
     fn max_penetration(&self, x: &[Vec3]) -> f64 {
+        self.penetrations(x).into_iter().fold(0.0, f64::max)
+    }
+
+    fn penetrations(&self, x: &[Vec3]) -> Vec<f64> {
         (0..self.slaves.len())
-            .filter_map(|i| self.eval(x, i))
-            // Off its zero set g is the radial distance; divided by |∇g| it is the first-order
-            // normal distance, which is what penetration means.
-            .map(|(_, grad, g)| (-g / grad[0].norm().max(1e-12)).max(0.0))
-            .fold(0.0, f64::max)
+            .map(|i| {
+                self.eval(x, i)
+                    // Off its zero set g is the radial distance; divided by |∇g| it is the
+                    // first-order normal distance, which is what penetration means.
+                    .map_or(0.0, |(_, grad, g)| {
+                        (-g / grad[0].norm().max(1e-12)).max(0.0)
+                    })
+            })
+            .collect()
     }
 
     fn name(&self) -> &str {
@@ -498,10 +506,14 @@ impl ForceContributor for PairedNodeContact {
     }
 
     fn max_penetration(&self, x: &[Vec3]) -> f64 {
+        self.penetrations(x).into_iter().fold(0.0, f64::max)
+    }
+
+    fn penetrations(&self, x: &[Vec3]) -> Vec<f64> {
         self.pairs
             .iter()
             .map(|&(u, l)| (x[l].y - x[u].y).max(0.0))
-            .fold(0.0, f64::max)
+            .collect()
     }
 
     fn name(&self) -> &str {

@@ -35,39 +35,53 @@ pub trait ForceContributor: Send {
     fn set_state(&mut self, state: &[f64]);
     /// Largest penetration (m, ≥ 0) at positions `x`.
     fn max_penetration(&self, x: &[Vec3]) -> f64;
+    /// Penetration (m, ≥ 0) of each contact point at positions `x`, in a fixed order (the
+    /// per-node increase bound compares two calls entry by entry). Default: the largest alone.
+    fn penetrations(&self, x: &[Vec3]) -> Vec<f64> {
+        vec![self.max_penetration(x)]
+    }
     /// A short name for logs and counters.
     fn name(&self) -> &str;
 }
 
 /// The acceptance check of a step on contact: `Err` when a contributor's penetration at `x`
-/// exceeds `bound` (m), or exceeds its penetration at the step's start (`start`, one entry per
-/// contributor, empty when not checked) by more than `increase` (m), so the step is rejected and
-/// halved.
+/// exceeds `bound` (m), or when one of its contact points is more than `increase` (m) deeper than
+/// at the step's start (`start`: [`ForceContributor::penetrations`] at the start, one entry per
+/// contributor; empty when not checked), so the step is rejected and halved.
 pub(crate) fn check_penetration(
     contributors: &[Box<dyn ForceContributor>],
     x: &[Vec3],
     bound: f64,
-    start: &[f64],
+    start: &[Vec<f64>],
     increase: f64,
 ) -> Result<(), StepError> {
     if bound == f64::INFINITY && start.is_empty() {
         return Ok(());
     }
     for (k, c) in contributors.iter().enumerate() {
-        let depth = c.max_penetration(x);
+        let now = c.penetrations(x);
+        let depth = if now.iter().any(|d| d.is_nan()) {
+            f64::NAN
+        } else {
+            now.iter().copied().fold(0.0, f64::max)
+        };
         if depth > bound || depth.is_nan() {
             return Err(StepError::Penetration {
                 contributor: c.name().to_string(),
                 depth,
             });
         }
-        if let Some(&from) = start.get(k)
-            && depth - from > increase
+        if let Some(before) = start.get(k)
+            && let Some((&from, &to)) = before
+                .iter()
+                .zip(&now)
+                .filter(|&(&b, &a)| a - b > increase)
+                .max_by(|p, q| (p.1 - p.0).total_cmp(&(q.1 - q.0)))
         {
             return Err(StepError::PenetrationIncrease {
                 contributor: c.name().to_string(),
                 from,
-                to: depth,
+                to,
             });
         }
     }

@@ -175,17 +175,17 @@ impl Model {
         let regime = Regime::Dynamic { h };
         match self.settings.mode {
             IntegrationMode::LinearlyImplicit => {
-                // One solve; if it ends deeper than the contact bound, update the contact
-                // multipliers at the trial positions (an Uzawa pass of the augmented Lagrangian)
-                // and solve the same step again from its start, up to `contact_augmentations`
-                // times, before rejecting it. Normal runs never enter the loop.
+                // One solve; if it ends beyond a contact bound (depth or deepening), update the
+                // contact multipliers at the trial positions (an Uzawa pass of the augmented
+                // Lagrangian) and solve the same step again from its start, up to
+                // `contact_augmentations` times, before rejecting it.
                 let mut pass = 0;
-                // The contacts' depths at the step's start, for the increase bound.
-                let start: Vec<f64> = if self.settings.max_penetration_increase.is_finite() {
+                // The contact points' depths at the step's start, for the increase bound.
+                let start: Vec<Vec<f64>> = if self.settings.max_penetration_increase.is_finite() {
                     let x_n = &self.x_n;
                     self.contributors
                         .iter()
-                        .map(|c| c.max_penetration(x_n))
+                        .map(|c| c.penetrations(x_n))
                         .collect()
                 } else {
                     Vec::new()

@@ -157,6 +157,11 @@ impl SymmetricSolver {
     /// Numeric factorisation of the matrix with these values (in the order of the `row_idx`
     /// given to [`SymmetricSolver::new`]).
     pub fn factorize(&mut self, values: &[f64]) -> Result<FactorKind, LinearSolveError> {
+        assert_eq!(
+            values.len(),
+            self.slot.len(),
+            "values do not match the pattern"
+        );
         for (&v, &j) in values.iter().zip(&self.slot) {
             self.permuted_values[j] = v;
         }
@@ -235,7 +240,8 @@ impl SymmetricSolver {
     }
 }
 
-/// The pattern (`col_ptr`, `row_idx`, lower triangle) permuted by `inv` (unknown → position),
+/// The pattern (`col_ptr`, `row_idx`, lower triangle, no duplicate entries) permuted by `inv`
+/// (unknown → position),
 /// stored as its upper or lower triangle (CSC, sorted rows), and where each entry went.
 fn permuted_pattern(
     col_ptr: &[usize],

@@ -107,6 +107,7 @@ INVALID = [
     ("solver.maxPenetration", 0.0),
     ("solver.maxPenetrationIncrease", -0.1),
     ("solver.maxVolumeChange", 0.0),
+    ("solver.contactAugmentations", -1),
     (lx.MESH_LEVEL_PARAM, 99),
 ]
 
