@@ -348,4 +348,37 @@ mod tests {
             assert!(err < 1e-12, "m = {m}: {err}");
         }
     }
+
+    #[test]
+    fn an_indefinite_matrix_falls_back_to_ldlt_and_is_solved() {
+        // The grid Laplacian shifted to 7 − 9 on the diagonal: symmetric, indefinite, regular.
+        let (n, cp, ri, mut v) = grid(4);
+        for c in 0..n {
+            for k in cp[c]..cp[c + 1] {
+                if ri[k] == c {
+                    v[k] = if c % 2 == 0 { 7.0 } else { -2.0 };
+                }
+            }
+        }
+        let mut s = SymmetricSolver::new(n, cp.clone(), ri.clone()).unwrap();
+        assert_eq!(s.factorize(&v).unwrap(), FactorKind::Ldlt);
+        let x: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.21).cos()).collect();
+        let mut b = vec![0.0; n];
+        for c in 0..n {
+            for k in cp[c]..cp[c + 1] {
+                let r = ri[k];
+                b[r] += v[k] * x[c];
+                if r != c {
+                    b[c] += v[k] * x[r];
+                }
+            }
+        }
+        s.solve_in_place(&mut b).unwrap();
+        let err = b
+            .iter()
+            .zip(&x)
+            .map(|(a, e)| (a - e).abs())
+            .fold(0.0, f64::max);
+        assert!(err < 1e-9, "{err}");
+    }
 }
