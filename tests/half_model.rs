@@ -152,6 +152,45 @@ fn the_half_model_follows_the_full_model_at_the_default_level() {
     );
 }
 
+/// jaw16 with 25 ms internal and communication steps at `level`, on the half or the full model,
+/// with the increase bound `increase` and, when given, the openers ramped to `openers`.
+fn jaw16_at_25_ms(
+    level: MeshLevel,
+    half_model: bool,
+    increase: f64,
+    openers: Option<f64>,
+) -> Result<lipjaw::runner::CaseResult, lipjaw::runner::RunError> {
+    let mut case = experiment(3)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == "jaw16")
+        .unwrap();
+    if let Some(a) = openers {
+        for (_, p) in case.jaw_muscles.iter_mut() {
+            *p = Profile::paper_ramp(a);
+        }
+    }
+    let mut cfg = SimulationConfig {
+        level,
+        half_model,
+        ..Default::default()
+    };
+    cfg.solver.step_size = 0.025;
+    cfg.solver.max_penetration_increase = increase;
+    lipjaw::runner::run_case(&cfg, &case, 0.025)
+}
+
+/// |half − full| of Pu, Pl, W, H and the jaw opening (mm).
+fn length_differences(h: &LipMetrics, f: &LipMetrics) -> [f64; 5] {
+    [
+        (h.upper_protrusion_mm - f.upper_protrusion_mm).abs(),
+        (h.lower_protrusion_mm - f.lower_protrusion_mm).abs(),
+        (h.opening_width_mm - f.opening_width_mm).abs(),
+        (h.opening_height_mm - f.opening_height_mm).abs(),
+        (h.jaw_opening_mm - f.jaw_opening_mm).abs(),
+    ]
+}
+
 /// Experiment 3's jaw16 scene with 25 ms internal and communication steps at the coarse level: the
 /// large steps cut through the lower-teeth contact, and the half model must still follow the
 /// full one. With the old 0.5 mm penetration bound the half model accepted 0.28 mm deep states
@@ -165,23 +204,8 @@ fn the_half_model_follows_the_full_model_at_the_default_level() {
 /// today's jaw16 level, 16 mm, no longer provokes the defect unchecked: |J − 1| = 0.02).
 #[test]
 fn the_half_model_follows_the_full_model_at_large_steps() {
-    let mut case = experiment(3)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == "jaw16")
-        .unwrap();
-    for (_, p) in case.jaw_muscles.iter_mut() {
-        *p = Profile::paper_ramp(0.21875);
-    }
     let run = |half_model, increase| {
-        let mut cfg = SimulationConfig {
-            level: MeshLevel::Coarse,
-            half_model,
-            ..Default::default()
-        };
-        cfg.solver.step_size = 0.025;
-        cfg.solver.max_penetration_increase = increase;
-        lipjaw::runner::run_case(&cfg, &case, 0.025)
+        jaw16_at_25_ms(MeshLevel::Coarse, half_model, increase, Some(0.21875))
     };
     let default = SimulationConfig::default().solver.max_penetration_increase;
     // Unchecked, the outcome is chaotic (round-off decides): an inflated volume change or a
@@ -206,13 +230,7 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
         assert!(r.max_penetration_mm <= 0.5, "{} mm", r.max_penetration_mm);
     }
     let (h, f) = (&half.metrics, &full.metrics);
-    let diffs = [
-        (h.upper_protrusion_mm - f.upper_protrusion_mm).abs(),
-        (h.lower_protrusion_mm - f.lower_protrusion_mm).abs(),
-        (h.opening_width_mm - f.opening_width_mm).abs(),
-        (h.opening_height_mm - f.opening_height_mm).abs(),
-        (h.jaw_opening_mm - f.jaw_opening_mm).abs(),
-    ];
+    let diffs = length_differences(h, f);
     eprintln!(
         "25 ms steps, half against full: |dPu|, |dPl|, |dW|, |dH|, |djaw| = {diffs:.3?} mm, |dA| = {:.2} mm2",
         (h.opening_area_mm2 - f.opening_area_mm2).abs()
@@ -229,19 +247,8 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
 /// model ended at |J − 1| = 0.089 against the full model's 0.022.
 #[test]
 fn the_half_model_follows_the_full_model_at_large_steps_at_the_default_level() {
-    let case = experiment(3)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == "jaw16")
-        .unwrap();
-    let run = |half_model| {
-        let mut cfg = SimulationConfig {
-            half_model,
-            ..Default::default()
-        };
-        cfg.solver.step_size = 0.025;
-        lipjaw::runner::run_case(&cfg, &case, 0.025).unwrap()
-    };
+    let increase = SimulationConfig::default().solver.max_penetration_increase;
+    let run = |half_model| jaw16_at_25_ms(MeshLevel::Default, half_model, increase, None).unwrap();
     let (half, full) = (run(true), run(false));
     for r in [&half, &full] {
         assert!(
@@ -251,15 +258,9 @@ fn the_half_model_follows_the_full_model_at_large_steps_at_the_default_level() {
         );
     }
     let (h, f) = (&half.metrics, &full.metrics);
-    let d = [
-        h.upper_protrusion_mm - f.upper_protrusion_mm,
-        h.lower_protrusion_mm - f.lower_protrusion_mm,
-        h.opening_width_mm - f.opening_width_mm,
-        h.opening_height_mm - f.opening_height_mm,
-        h.jaw_opening_mm - f.jaw_opening_mm,
-    ];
+    let d = length_differences(h, f);
     eprintln!(
-        "level 1, 25 ms: half - full = {d:.4?} mm, sub-steps {} / {}",
+        "level 1, 25 ms: |half - full| = {d:.4?} mm, sub-steps {} / {}",
         half.substeps, full.substeps
     );
     assert!(d.iter().all(|x| x.abs() < 0.05), "{d:?}");

@@ -313,6 +313,32 @@ mod tests {
         (n, cp, ri, v)
     }
 
+    /// Solves A y = A x with the factorised `s` (A symmetric from its lower triangle `cp`, `ri`,
+    /// `v`) and returns max |y − x|.
+    fn solve_error(
+        s: &mut SymmetricSolver,
+        cp: &[usize],
+        ri: &[usize],
+        v: &[f64],
+        x: &[f64],
+    ) -> f64 {
+        let mut b = vec![0.0; x.len()];
+        for c in 0..x.len() {
+            for k in cp[c]..cp[c + 1] {
+                let r = ri[k];
+                b[r] += v[k] * x[c];
+                if r != c {
+                    b[c] += v[k] * x[r];
+                }
+            }
+        }
+        s.solve_in_place(&mut b).unwrap();
+        b.iter()
+            .zip(x)
+            .map(|(a, e)| (a - e).abs())
+            .fold(0.0, f64::max)
+    }
+
     #[test]
     fn the_permuted_solve_is_the_amd_factor_and_solves_the_system() {
         for m in [3, 9] {
@@ -328,30 +354,15 @@ mod tests {
             assert_eq!(s.factor_nnz(), amd.len_val(), "m = {m}");
             assert_eq!(s.factorize(&v).unwrap(), FactorKind::Llt);
             let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
-            // b = A x with A symmetric from its lower triangle.
-            let mut b = vec![0.0; n];
-            for c in 0..n {
-                for k in cp[c]..cp[c + 1] {
-                    let r = ri[k];
-                    b[r] += v[k] * x[c];
-                    if r != c {
-                        b[c] += v[k] * x[r];
-                    }
-                }
-            }
-            s.solve_in_place(&mut b).unwrap();
-            let err = b
-                .iter()
-                .zip(&x)
-                .map(|(a, e)| (a - e).abs())
-                .fold(0.0, f64::max);
+            let err = solve_error(&mut s, &cp, &ri, &v, &x);
             assert!(err < 1e-12, "m = {m}: {err}");
         }
     }
 
     #[test]
     fn an_indefinite_matrix_falls_back_to_ldlt_and_is_solved() {
-        // The grid Laplacian shifted to 7 − 9 on the diagonal: symmetric, indefinite, regular.
+        // The grid Laplacian with 7 and −2 alternating on the diagonal: symmetric, indefinite,
+        // regular.
         let (n, cp, ri, mut v) = grid(4);
         for c in 0..n {
             for k in cp[c]..cp[c + 1] {
@@ -363,22 +374,7 @@ mod tests {
         let mut s = SymmetricSolver::new(n, cp.clone(), ri.clone()).unwrap();
         assert_eq!(s.factorize(&v).unwrap(), FactorKind::Ldlt);
         let x: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.21).cos()).collect();
-        let mut b = vec![0.0; n];
-        for c in 0..n {
-            for k in cp[c]..cp[c + 1] {
-                let r = ri[k];
-                b[r] += v[k] * x[c];
-                if r != c {
-                    b[c] += v[k] * x[r];
-                }
-            }
-        }
-        s.solve_in_place(&mut b).unwrap();
-        let err = b
-            .iter()
-            .zip(&x)
-            .map(|(a, e)| (a - e).abs())
-            .fold(0.0, f64::max);
+        let err = solve_error(&mut s, &cp, &ri, &v, &x);
         assert!(err < 1e-9, "{err}");
     }
 }
