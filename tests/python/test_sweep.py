@@ -105,7 +105,10 @@ def test_lost_worker_loses_no_finished_row(client, fmu_file, tmp_path):
     # case was once recorded as "error" (seen in a clean-clone run, cause not yet found), so the
     # test asserts what the issue asks — no finished result is lost, every row is complete — and
     # not that all other cases succeed.
-    assert len(rows) == 4 and s["counts"]["lost"] == 1 and s["counts"]["ok"] >= 2, s["counts"]
+    # (A second clean-clone run recorded two "error" rows, ok = 1: the reasons are now in the
+    # message, so that the next occurrence names its cause.)
+    assert len(rows) == 4 and s["counts"]["lost"] == 1 and s["counts"]["ok"] >= 2, (
+        s["counts"], {cid: (r["status"], r["reason"]) for cid, r in rows.items()})
     assert rows[CRASH_ID]["status"] == "lost"
     assert "KilledWorker" in rows[CRASH_ID]["reason"]
     for cid, r in rows.items():
