@@ -74,6 +74,23 @@ pub struct SolverSettings {
     /// is rejected and halved like one that inverts an element). Default 0.5: normal runs stay
     /// under 0.05 at the default κ; `f64::INFINITY` disables the check.
     pub max_volume_change: f64,
+    /// Reuse of the last factorisation: each later solve runs conjugate gradients preconditioned
+    /// with it, up to this many iterations, before factorising anew (0, the default: factorise at
+    /// every solve). A solve that needed more than half the limit makes the next one factorise; a
+    /// change of the step size, a restored state and
+    /// [`crate::simulation::Simulation::forget_factorization`] (called by `fmi2GetFMUstate`) also
+    /// force one, so that a run continued from a saved state repeats the original bit for bit.
+    /// Measured (U3L2, 500 ms, half model, CPU s on one core, `lipjaw reproduce --experiment 2
+    /// --case U3L2 --level L --reuse-iterations 10 --reuse-tolerance T`): the conjugate gradients
+    /// take 4–6 iterations, and one triangular solve pair costs about 1/11 of a factorisation at
+    /// every level (memory-bound), so reuse saves nothing at levels 0–1 (medians of 5: level 1
+    /// 1.64 s off, 1.60 s at 1e-6, 1.65 s at 1e-8) and 21 % at level 2 with 1e-6 (33.2 → 26.3 s;
+    /// 5 % at 1e-8). Off by default: at 1e-5 the step-input scenario of
+    /// `tests/step_acceptance.rs`, which sits on a threshold, flips from completing to discarding.
+    pub reuse_iterations: usize,
+    /// Conjugate gradients' convergence: preconditioned residual norm relative to the
+    /// right-hand side's (an estimate of the relative energy-norm error of the solve).
+    pub reuse_tolerance: f64,
 }
 
 impl Default for SolverSettings {
@@ -89,6 +106,8 @@ impl Default for SolverSettings {
             max_penetration_increase: 1e-4,
             contact_augmentations: 0,
             max_volume_change: 0.5,
+            reuse_iterations: 0,
+            reuse_tolerance: 1e-8,
         }
     }
 }

@@ -12,7 +12,7 @@ const USAGE: &str = "usage:
                    [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
                    [--force-length] [--passive-unscaled] [--half-model|--full-model]
                    [--comm-ms X] [--max-penetration-mm X] [--max-penetration-increase-mm X]
-                   [--max-volume-change X]
+                   [--max-volume-change X] [--reuse-iterations N] [--reuse-tolerance X]
                    [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
@@ -84,6 +84,9 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
         "contact": c.contact_s, "metrics": c.metrics_s,
     });
     o["dofs"] = c.dofs.into();
+    o["factorizations"] = c.factorizations.into();
+    o["reused_solves"] = c.reused_solves.into();
+    o["reuse_iterations"] = c.reuse_iterations.into();
     o
 }
 
@@ -122,6 +125,16 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
         cfg.solver.max_volume_change = s
             .parse::<f64>()
             .map_err(|e| format!("--max-volume-change: {e}"))?;
+    }
+    if let Some(s) = flag(args, "--reuse-iterations") {
+        cfg.solver.reuse_iterations = s
+            .parse::<usize>()
+            .map_err(|e| format!("--reuse-iterations: {e}"))?;
+    }
+    if let Some(s) = flag(args, "--reuse-tolerance") {
+        cfg.solver.reuse_tolerance = s
+            .parse::<f64>()
+            .map_err(|e| format!("--reuse-tolerance: {e}"))?;
     }
     if let Some(s) = flag(args, "--tolerance") {
         cfg.solver.tolerance = s.parse::<f64>().map_err(|e| format!("--tolerance: {e}"))?;

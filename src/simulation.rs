@@ -78,6 +78,10 @@ pub struct StageCounters {
     pub metrics_s: f64,
     /// Number of numeric factorisations.
     pub factorizations: usize,
+    /// Solves that reused an older factorisation (conjugate gradients), and their iterations.
+    pub reused_solves: usize,
+    /// Conjugate-gradient iterations of the reused solves.
+    pub reuse_iterations: usize,
     /// Unknowns in the global system.
     pub dofs: usize,
 }
@@ -247,6 +251,13 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
     }
     if cfg.solver.max_newton_iterations == 0 {
         return Err(config_error("solver.maxNewtonIterations", "must be ≥ 1"));
+    }
+    let rt = cfg.solver.reuse_tolerance;
+    if !(rt > 0.0 && rt < 1.0) {
+        return Err(config_error(
+            "solver.reuseTolerance",
+            format!("{rt} must be in (0, 1)"),
+        ));
     }
     Ok(())
 }
@@ -599,6 +610,14 @@ impl Simulation {
         let mut c = self.built.model.counters();
         c.metrics_s = self.metrics_s.get();
         c
+    }
+
+    /// Makes the next linear solve factorise anew instead of reusing an older factorisation
+    /// (see [`crate::config::SolverSettings::reuse_iterations`]). Call it when saving a state that
+    /// will be restored and continued, so that the continuation repeats this one bit for bit
+    /// ([`Simulation::restore_state`] does the same).
+    pub fn forget_factorization(&mut self) {
+        self.built.model.invalidate_factorization();
     }
 
     /// A restorable copy of the state.

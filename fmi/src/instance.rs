@@ -680,12 +680,18 @@ impl Instance {
         self.error(&format!("{}: not supported: {why}", call.name()))
     }
 
-    /// `fmi2GetFMUstate`.
-    pub fn get_fmu_state(&self) -> FmuState {
+    /// `fmi2GetFMUstate`. The simulation's next solve factorises anew (as after a restore), so
+    /// that continuing from here and continuing from the restored state run bit for bit alike.
+    pub fn get_fmu_state(&mut self) -> FmuState {
         let has_sim = matches!(
             self.state,
             State::StepComplete | State::StepFailed | State::Terminated | State::Error
         );
+        if has_sim {
+            if let Some(sim) = self.sim.as_mut() {
+                sim.forget_factorization();
+            }
+        }
         FmuState {
             state: self.state,
             time: self.time,

@@ -173,7 +173,9 @@ pub fn config_from_values(
             | Parameter::MaxPenetration
             | Parameter::MaxPenetrationIncrease
             | Parameter::MaxVolumeChange => strict(r > 0.0, "positive")?,
-            Parameter::Tolerance => strict(r > 0.0 && r < 1.0, "in (0, 1)")?,
+            Parameter::Tolerance | Parameter::ReuseTolerance => {
+                strict(r > 0.0 && r < 1.0, "in (0, 1)")?
+            }
             Parameter::LambdaStar => strict(r > 1.0, "greater than 1")?,
             _ => {}
         }

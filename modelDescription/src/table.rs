@@ -341,6 +341,10 @@ pub enum Parameter {
     MaxVolumeChange,
     /// `solver.contactAugmentations`.
     ContactAugmentations,
+    /// `solver.reuseIterations`.
+    ReuseIterations,
+    /// `solver.reuseTolerance`.
+    ReuseTolerance,
 }
 
 impl Parameter {
@@ -369,7 +373,7 @@ impl Parameter {
         Parameter::RayleighBeta,
     ];
     /// Solver block (3300 + position).
-    pub const SOLVER: [Parameter; 8] = [
+    pub const SOLVER: [Parameter; 10] = [
         Parameter::StepSize,
         Parameter::FullNewton,
         Parameter::Tolerance,
@@ -378,6 +382,8 @@ impl Parameter {
         Parameter::MaxVolumeChange,
         Parameter::ContactAugmentations,
         Parameter::MaxPenetrationIncrease,
+        Parameter::ReuseIterations,
+        Parameter::ReuseTolerance,
     ];
 
     /// The parameter's value in a configuration. `mesh.level` is the level's integer.
@@ -420,6 +426,10 @@ impl Parameter {
             Parameter::ContactAugmentations => {
                 I(i32::try_from(c.solver.contact_augmentations).unwrap_or(i32::MAX))
             }
+            Parameter::ReuseIterations => {
+                I(i32::try_from(c.solver.reuse_iterations).unwrap_or(i32::MAX))
+            }
+            Parameter::ReuseTolerance => R(c.solver.reuse_tolerance),
         }
     }
 
@@ -480,6 +490,11 @@ impl Parameter {
                 c.solver.contact_augmentations =
                     usize::try_from(i).map_err(|_| format!("pass count {i} is negative"))?
             }
+            Parameter::ReuseIterations => {
+                c.solver.reuse_iterations =
+                    usize::try_from(i).map_err(|_| format!("iteration limit {i} is negative"))?
+            }
+            Parameter::ReuseTolerance => c.solver.reuse_tolerance = r,
         }
         Ok(())
     }
@@ -1085,6 +1100,20 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some(0.0),
             Some(100.0),
             "Linearly implicit: contact multiplier updates and re-solves before a too-deep step is halved",
+        ),
+        Parameter::ReuseIterations => info(
+            "solver.reuseIterations",
+            None,
+            None,
+            None,
+            Some(0.0),
+            Some(1000.0),
+            "Conjugate-gradient iterations preconditioned with the last factorisation before factorising anew (0: factorise at every solve)",
+        ),
+        Parameter::ReuseTolerance => dimless(
+            "solver.reuseTolerance",
+            0.0,
+            "Convergence of the reused-factorisation solves: preconditioned residual relative to the right-hand side's (> 0)",
         ),
     }
 }

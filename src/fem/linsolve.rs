@@ -9,6 +9,10 @@
 //! tangent past a buckling point or with strong compression) falls back to LDLᵀ on the same
 //! symbolic structure, which handles symmetric indefinite matrices whose leading minors do not
 //! vanish. A zero pivot, or a non-finite solution, is reported as [`LinearSolveError::Singular`].
+//!
+//! Optional reuse ([`SymmetricSolver::solve_reused`], `solver.reuseIterations`): conjugate
+//! gradients on a new matrix of the same pattern, preconditioned with the last Cholesky factor.
+//! The caller factorises when they decline.
 
 use faer::dyn_stack::{MemBuffer, MemStack, StackReq};
 use faer::linalg::cholesky::ldlt::factor::LdltRegularization;
@@ -75,6 +79,22 @@ pub struct SymmetricSolver {
     l_values: Vec<f64>,
     mem: MemBuffer,
     kind: Option<FactorKind>,
+    /// Scratch of the preconditioned conjugate gradients (permuted order): b, x, r, z, p, A p.
+    pcg: [Vec<f64>; 6],
+    /// The last reuse needed many iterations: factorise at the next solve.
+    refactor_next: bool,
+}
+
+/// Reuse of an older factorisation as the preconditioner of conjugate gradients.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Reuse {
+    /// Iterations allowed before giving up and factorising (each costs one product with the
+    /// matrix and one pair of triangular solves, about a tenth of a factorisation).
+    pub max_iterations: usize,
+    /// Convergence: the preconditioned residual norm √(rᵀ M⁻¹ r) relative to that of the
+    /// right-hand side — with M the old matrix this estimates the energy-norm error of the
+    /// solution relative to the solution itself.
+    pub tolerance: f64,
 }
 
 impl SymmetricSolver {
@@ -136,6 +156,8 @@ impl SymmetricSolver {
             l_values,
             mem: MemBuffer::new(req),
             kind: None,
+            pcg: std::array::from_fn(|_| vec![0.0; n]),
+            refactor_next: false,
         })
     }
 
@@ -162,9 +184,20 @@ impl SymmetricSolver {
             self.slot.len(),
             "values do not match the pattern"
         );
+        self.gather(values);
+        self.refactor_next = false;
+        self.factorize_permuted()
+    }
+
+    /// Writes the caller's values into the permuted pattern.
+    fn gather(&mut self, values: &[f64]) {
         for (&v, &j) in values.iter().zip(&self.slot) {
             self.permuted_values[j] = v;
         }
+    }
+
+    /// Numeric factorisation of the gathered values.
+    fn factorize_permuted(&mut self) -> Result<FactorKind, LinearSolveError> {
         let values = &self.permuted_values;
         let a = SparseColMatRef::new(
             SymbolicSparseColMatRef::new_checked(
@@ -210,6 +243,146 @@ impl SymmetricSolver {
                 Err(LinearSolveError::Singular { pivot: Some(index) })
             }
         }
+    }
+
+    /// Solves A x = b in place for the matrix with these values by conjugate gradients
+    /// preconditioned with the last factorisation (of an older matrix), when that is a Cholesky
+    /// one. Returns the iteration count, or `None` — with `rhs` untouched — when there is no such
+    /// factorisation, when the last call needed more than half the limit or
+    /// [`SymmetricSolver::invalidate_reuse`] was called since, or when conjugate gradients do not
+    /// converge within the limit or meet a direction of non-positive curvature (the new matrix
+    /// is not positive definite): the caller then factorises ([`SymmetricSolver::factorize`],
+    /// which also re-arms the reuse) and solves directly.
+    pub fn solve_reused(&mut self, values: &[f64], rhs: &mut [f64], reuse: Reuse) -> Option<usize> {
+        assert_eq!(
+            values.len(),
+            self.slot.len(),
+            "values do not match the pattern"
+        );
+        assert_eq!(
+            rhs.len(),
+            self.n,
+            "right-hand side does not match the matrix"
+        );
+        if self.kind != Some(FactorKind::Llt) || self.refactor_next {
+            return None;
+        }
+        self.gather(values);
+        let iterations = self.pcg(rhs, reuse)?;
+        self.refactor_next = 2 * iterations > reuse.max_iterations;
+        Some(iterations)
+    }
+
+    /// Makes the next [`SymmetricSolver::solve_reused`] decline (the caller factorises).
+    pub fn invalidate_reuse(&mut self) {
+        self.refactor_next = true;
+    }
+
+    /// y = A x in the permuted order, A symmetric from the stored triangle.
+    fn permuted_product(&self, x: &[f64], y: &mut [f64]) {
+        y.iter_mut().for_each(|v| *v = 0.0);
+        let v = &self.permuted_values;
+        for c in 0..self.n {
+            let xc = x[c];
+            let mut yc = 0.0;
+            let range = self.col_ptr[c]..self.col_ptr[c + 1];
+            for (&r, &a) in self.row_idx[range.clone()].iter().zip(&v[range]) {
+                if r == c {
+                    yc += a * xc;
+                } else {
+                    y[r] += a * xc;
+                    yc += a * x[r];
+                }
+            }
+            y[c] += yc;
+        }
+    }
+
+    /// z = M⁻¹ r with the stored Cholesky factor (permuted order, in place).
+    fn precondition(&mut self, z: &mut [f64]) {
+        let n = self.n;
+        let mat = MatMut::from_column_major_slice_mut(z, n, 1);
+        let stack = MemStack::new(&mut self.mem);
+        LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
+            Conj::No,
+            mat,
+            Par::Seq,
+            stack,
+        );
+    }
+
+    /// Preconditioned conjugate gradients on the gathered matrix; on convergence writes the
+    /// solution into `rhs` and returns the iteration count.
+    fn pcg(&mut self, rhs: &mut [f64], reuse: Reuse) -> Option<usize> {
+        let [mut b, mut x, mut r, mut z, mut p, mut ap] = std::mem::take(&mut self.pcg);
+        for (bi, &old) in b.iter_mut().zip(&self.fwd) {
+            *bi = rhs[old];
+        }
+        // x₀ = M⁻¹ b, the old factorisation's solution.
+        x.copy_from_slice(&b);
+        self.precondition(&mut x);
+        let norm_b = b.iter().zip(&x).map(|(u, v)| u * v).sum::<f64>().sqrt();
+        let mut result = None;
+        if norm_b.is_finite() {
+            if norm_b == 0.0 {
+                result = Some(0);
+            } else {
+                self.permuted_product(&x, &mut ap);
+                for i in 0..self.n {
+                    r[i] = b[i] - ap[i];
+                }
+                z.copy_from_slice(&r);
+                self.precondition(&mut z);
+                let mut rz: f64 = r.iter().zip(&z).map(|(u, v)| u * v).sum();
+                p.copy_from_slice(&z);
+                for it in 1..=reuse.max_iterations {
+                    if !(rz.is_finite() && rz >= 0.0) {
+                        break;
+                    }
+                    if rz.sqrt() <= reuse.tolerance * norm_b {
+                        result = Some(it - 1);
+                        break;
+                    }
+                    self.permuted_product(&p, &mut ap);
+                    let pap: f64 = p.iter().zip(&ap).map(|(u, v)| u * v).sum();
+                    // Not positive (or NaN): the matrix is not positive definite.
+                    if pap.is_nan() || pap <= 0.0 {
+                        break;
+                    }
+                    let alpha = rz / pap;
+                    for i in 0..self.n {
+                        x[i] += alpha * p[i];
+                        r[i] -= alpha * ap[i];
+                    }
+                    z.copy_from_slice(&r);
+                    self.precondition(&mut z);
+                    let rz_new: f64 = r.iter().zip(&z).map(|(u, v)| u * v).sum();
+                    if rz_new.is_finite()
+                        && rz_new >= 0.0
+                        && rz_new.sqrt() <= reuse.tolerance * norm_b
+                    {
+                        result = Some(it);
+                        break;
+                    }
+                    let beta = rz_new / rz;
+                    rz = rz_new;
+                    for i in 0..self.n {
+                        p[i] = z[i] + beta * p[i];
+                    }
+                }
+            }
+        }
+        if result.is_some() {
+            if x.iter().all(|v| v.is_finite()) {
+                for (&xi, &old) in x.iter().zip(&self.fwd) {
+                    rhs[old] = xi;
+                }
+            } else {
+                result = None;
+            }
+        }
+        self.pcg = [b, x, r, z, p, ap];
+        result
     }
 
     /// Solves A x = b in place with the last factorisation.
@@ -322,21 +495,9 @@ mod tests {
         v: &[f64],
         x: &[f64],
     ) -> f64 {
-        let mut b = vec![0.0; x.len()];
-        for c in 0..x.len() {
-            for k in cp[c]..cp[c + 1] {
-                let r = ri[k];
-                b[r] += v[k] * x[c];
-                if r != c {
-                    b[c] += v[k] * x[r];
-                }
-            }
-        }
+        let mut b = product(cp, ri, v, x);
         s.solve_in_place(&mut b).unwrap();
-        b.iter()
-            .zip(x)
-            .map(|(a, e)| (a - e).abs())
-            .fold(0.0, f64::max)
+        max_diff(&b, x)
     }
 
     #[test]
@@ -376,5 +537,112 @@ mod tests {
         let x: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.21).cos()).collect();
         let err = solve_error(&mut s, &cp, &ri, &v, &x);
         assert!(err < 1e-9, "{err}");
+    }
+
+    /// b = A x for A symmetric from its lower triangle.
+    fn product(cp: &[usize], ri: &[usize], v: &[f64], x: &[f64]) -> Vec<f64> {
+        let mut b = vec![0.0; x.len()];
+        for c in 0..x.len() {
+            for k in cp[c]..cp[c + 1] {
+                let r = ri[k];
+                b[r] += v[k] * x[c];
+                if r != c {
+                    b[c] += v[k] * x[r];
+                }
+            }
+        }
+        b
+    }
+
+    fn max_diff(a: &[f64], b: &[f64]) -> f64 {
+        a.iter()
+            .zip(b)
+            .map(|(p, q)| (p - q).abs())
+            .fold(0.0, f64::max)
+    }
+
+    #[test]
+    fn a_reused_factorisation_solves_a_changed_matrix_to_the_tolerance() {
+        let (n, cp, ri, v) = grid(6);
+        let mut s = SymmetricSolver::new(n, cp.clone(), ri.clone()).unwrap();
+        let reuse = Reuse {
+            max_iterations: 50,
+            tolerance: 1e-12,
+        };
+        let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.13).cos()).collect();
+        // Nothing to reuse before the first factorisation; the right-hand side is left alone.
+        let mut b = product(&cp, &ri, &v, &x);
+        let b0 = b.clone();
+        assert_eq!(s.solve_reused(&v, &mut b, reuse), None);
+        assert_eq!(b, b0);
+        s.factorize(&v).unwrap();
+        // A changed matrix (diagonal scaled by up to 26 %): conjugate gradients on the old factor.
+        let v2: Vec<f64> = v
+            .iter()
+            .enumerate()
+            .map(|(k, &a)| {
+                if a > 0.0 {
+                    a * (1.0 + 0.3 * ((k % 7) as f64 / 7.0))
+                } else {
+                    a
+                }
+            })
+            .collect();
+        let mut b = product(&cp, &ri, &v2, &x);
+        let iterations = s.solve_reused(&v2, &mut b, reuse).expect("reused");
+        assert!((2..=25).contains(&iterations), "{iterations}");
+        let err = max_diff(&b, &x);
+        assert!(err < 1e-9, "reused solve error {err}");
+        // Invalidated, it declines until the next factorisation.
+        s.invalidate_reuse();
+        let mut b = product(&cp, &ri, &v2, &x);
+        assert_eq!(s.solve_reused(&v2, &mut b, reuse), None);
+        s.factorize(&v2).unwrap();
+        assert_eq!(
+            s.solve_reused(&v2, &mut b, reuse),
+            Some(0),
+            "same matrix: x₀ is exact"
+        );
+        assert!(max_diff(&b, &x) < 1e-12);
+    }
+
+    #[test]
+    fn reuse_declines_when_conjugate_gradients_cannot_converge_or_needed_many_iterations() {
+        let (n, cp, ri, v) = grid(4);
+        let mut s = SymmetricSolver::new(n, cp.clone(), ri.clone()).unwrap();
+        s.factorize(&v).unwrap();
+        let x: Vec<f64> = (0..n).map(|i| 1.0 + (i as f64 * 0.21).cos()).collect();
+        // An indefinite matrix: negative curvature or no convergence within two iterations.
+        let mut v2 = v.clone();
+        for c in 0..n {
+            for k in cp[c]..cp[c + 1] {
+                if ri[k] == c && c % 2 == 1 {
+                    v2[k] = -2.0;
+                }
+            }
+        }
+        let tight = Reuse {
+            max_iterations: 2,
+            tolerance: 1e-14,
+        };
+        let mut b = product(&cp, &ri, &v2, &x);
+        let b0 = b.clone();
+        assert_eq!(s.solve_reused(&v2, &mut b, tight), None);
+        assert_eq!(b, b0, "a declined solve leaves the right-hand side");
+        // A solve that needs more than half the limit succeeds, but the next one declines.
+        let v3: Vec<f64> = v
+            .iter()
+            .map(|&a| if a > 0.0 { 1.5 * a } else { a })
+            .collect();
+        let loose = Reuse {
+            max_iterations: 16,
+            tolerance: 1e-10,
+        };
+        let mut b = product(&cp, &ri, &v3, &x);
+        let it = s.solve_reused(&v3, &mut b, loose).expect("converges");
+        assert!(it > 8 && it <= 16, "{it}");
+        assert!(max_diff(&b, &x) < 1e-8);
+        let mut b = product(&cp, &ri, &v3, &x);
+        assert_eq!(s.solve_reused(&v3, &mut b, loose), None);
     }
 }

@@ -18,7 +18,7 @@
 
 use super::error::{ModelError, StepError};
 use super::hex8::{self, ElementError, ElementGeometry, ElementOutput};
-use super::linsolve::SymmetricSolver;
+use super::linsolve::{Reuse, SymmetricSolver};
 use crate::config::{MassKind, SolverSettings};
 use crate::fem::contributor::{ForceContributor, GradientSink};
 use crate::material::{FibreState, MuscleMaterial, TissueMaterial};
@@ -292,6 +292,9 @@ pub struct Model {
     pub(crate) u_n: Vec<f64>,
     pub(crate) u_tmp: Vec<f64>,
     pub(crate) solver: SymmetricSolver,
+    /// Step size of the last assembly and of the last factorisation (0: static).
+    pub(crate) assembled_h: f64,
+    pub(crate) factor_h: f64,
     pub(crate) residual: Vec<f64>,
     pub(crate) delta: Vec<f64>,
     pub(crate) node_force: Vec<Vec3>,
@@ -718,6 +721,8 @@ impl Model {
                 ..Default::default()
             },
             body_scratch: vec![0.0; 3 * MAX_BODY_DOFS * MAX_BODY_DOFS + MAX_BODY_DOFS],
+            assembled_h: 0.0,
+            factor_h: f64::NAN,
             x_start: Vec::new(),
             v_start: Vec::new(),
             q_start: Vec::new(),
@@ -1019,6 +1024,8 @@ impl Model {
             c.set_state(st);
         }
         self.update_attached();
+        // The next solve must not depend on a factorisation from before the restore.
+        self.solver.invalidate_reuse();
         Ok(())
     }
 
@@ -1208,6 +1215,10 @@ impl Model {
         let (mf, inv_h) = match regime {
             Regime::Static => (0.0, 0.0),
             Regime::Dynamic { h } => (1.0 / (h * h) + self.alpha / h, 1.0 / h),
+        };
+        self.assembled_h = match regime {
+            Regime::Static => 0.0,
+            Regime::Dynamic { h } => h,
         };
         let kf = 1.0;
         let dynamic = matches!(regime, Regime::Dynamic { .. });
@@ -1480,18 +1491,45 @@ impl Model {
     /// Factorises the assembled matrix and solves A Δ = −R into `delta`.
     pub(crate) fn solve_newton_direction(&mut self) -> Result<(), StepError> {
         let t0 = Instant::now();
+        for (d, r) in self.delta.iter_mut().zip(&self.residual) {
+            *d = -r;
+        }
+        if self.assembled_h != self.factor_h {
+            self.solver.invalidate_reuse();
+        }
+        if self.settings.reuse_iterations > 0 {
+            let reuse = Reuse {
+                max_iterations: self.settings.reuse_iterations,
+                tolerance: self.settings.reuse_tolerance,
+            };
+            if let Some(iterations) = self
+                .solver
+                .solve_reused(&self.values, &mut self.delta, reuse)
+            {
+                self.counters.reused_solves += 1;
+                self.counters.reuse_iterations += iterations;
+                self.counters.solve_s += t0.elapsed().as_secs_f64();
+                return Ok(());
+            }
+        }
+        let t1 = Instant::now();
         self.solver
             .factorize(&self.values)
             .map_err(StepError::Linear)?;
         self.counters.factorizations += 1;
-        let t1 = Instant::now();
-        self.counters.factorize_s += (t1 - t0).as_secs_f64();
-        for (d, r) in self.delta.iter_mut().zip(&self.residual) {
-            *d = -r;
-        }
+        self.factor_h = self.assembled_h;
+        let t2 = Instant::now();
+        self.counters.factorize_s += (t2 - t1).as_secs_f64();
         let res = self.solver.solve_in_place(&mut self.delta);
-        self.counters.solve_s += t1.elapsed().as_secs_f64();
+        // A declined reuse's attempt (if any) counts as solving.
+        self.counters.solve_s += (t1 - t0).as_secs_f64() + t2.elapsed().as_secs_f64();
         res.map_err(StepError::Linear)
+    }
+
+    /// Makes the next solve factorise (a restored or saved state must not depend on an older
+    /// factorisation).
+    pub(crate) fn invalidate_factorization(&mut self) {
+        self.solver.invalidate_reuse();
     }
 
     /// x = x_iter + s Δ, q = q_iter + s Δ_q; attached nodes follow.

@@ -108,6 +108,9 @@ INVALID = [
     ("solver.maxPenetrationIncrease", -0.1),
     ("solver.maxVolumeChange", 0.0),
     ("solver.contactAugmentations", -1),
+    ("solver.reuseIterations", -1),
+    ("solver.reuseTolerance", 0.0),
+    ("solver.reuseTolerance", 1.0),
     (lx.MESH_LEVEL_PARAM, 99),
 ]
 

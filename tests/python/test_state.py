@@ -13,9 +13,12 @@ INPUTS = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
 N0, N1 = 12, 12
 
 
-def test_get_set_state_continues_bit_for_bit(fmu):
+@pytest.mark.parametrize("reuse", [0, 10], ids=["factorise", "reuse-factorisation"])
+def test_get_set_state_continues_bit_for_bit(fmu, reuse):
+    # With solver.reuseIterations > 0 the solves reuse older factorisations; fmi2GetFMUstate and
+    # fmi2SetFMUstate both make the next solve factorise, so the continuations still agree.
     with Instance(fmu) as inst:
-        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0, "solver.reuseIterations": reuse})
         drive(inst, INPUTS, 0.0, N0)
         st, s = inst.get_state()
         assert st == OK and s.value, inst.log_text()

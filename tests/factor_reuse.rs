@@ -1,0 +1,101 @@
+//! Factorisation reuse (issue 7 §3, `solver.reuseIterations`): a solve runs conjugate gradients
+//! preconditioned with the last factorisation and factorises only when they do not converge.
+//! The run must be the direct solves' run to well under the metrics' precision, must factorise
+//! less, and a run continued from a saved state must repeat the original bit for bit.
+
+use lipjaw::config::{MeshLevel, SimulationConfig};
+use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs, run_case};
+use lipjaw::scene::{Case, experiment};
+use lipjaw::simulation::Simulation;
+
+fn u3l2() -> Case {
+    experiment(2)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == "U3L2")
+        .unwrap()
+}
+
+fn coarse(reuse_iterations: usize) -> SimulationConfig {
+    let mut c = SimulationConfig {
+        level: MeshLevel::Coarse,
+        ..Default::default()
+    };
+    c.solver.reuse_iterations = reuse_iterations;
+    c
+}
+
+#[test]
+fn reuse_changes_the_run_by_far_less_than_its_precision_and_factorises_less() {
+    let case = u3l2();
+    let direct = run_case(&coarse(0), &case, COMMUNICATION_STEP).unwrap();
+    let reused = run_case(&coarse(10), &case, COMMUNICATION_STEP).unwrap();
+    let (d, r) = (&direct.metrics, &reused.metrics);
+    let diffs = [
+        (d.upper_protrusion_mm - r.upper_protrusion_mm).abs(),
+        (d.lower_protrusion_mm - r.lower_protrusion_mm).abs(),
+        (d.opening_width_mm - r.opening_width_mm).abs(),
+        (d.opening_height_mm - r.opening_height_mm).abs(),
+        (d.opening_area_mm2 - r.opening_area_mm2).abs(),
+    ];
+    eprintln!(
+        "factorisations {} → {}, reused solves {} ({} iterations); |Δ| Pu Pl W H A = {diffs:?}",
+        direct.counters.factorizations,
+        reused.counters.factorizations,
+        reused.counters.reused_solves,
+        reused.counters.reuse_iterations,
+    );
+    // Metrics to 1e-3 mm / mm² (the accuracy study's differences are 0.04–0.3 mm).
+    assert!(diffs.iter().all(|&x| x < 1e-3), "{diffs:?}");
+    assert_eq!(direct.counters.reused_solves, 0);
+    assert!(reused.counters.reused_solves > 0);
+    assert!(
+        2 * reused.counters.factorizations < direct.counters.factorizations,
+        "reuse saved fewer than half the factorisations: {} of {}",
+        reused.counters.factorizations,
+        direct.counters.factorizations
+    );
+}
+
+/// Drives `n` communication steps from time `t0` with the case's inputs; returns the metrics'
+/// bits after each.
+fn drive(sim: &mut Simulation, case: &Case, t0: f64, n: usize) -> Vec<[u64; 5]> {
+    (0..n)
+        .map(|k| {
+            let t = t0 + k as f64 * COMMUNICATION_STEP;
+            apply_inputs(sim, case, t);
+            sim.advance(COMMUNICATION_STEP).unwrap();
+            let m = sim.metrics();
+            [
+                m.upper_protrusion_mm.to_bits(),
+                m.lower_protrusion_mm.to_bits(),
+                m.opening_width_mm.to_bits(),
+                m.opening_height_mm.to_bits(),
+                m.opening_area_mm2.to_bits(),
+            ]
+        })
+        .collect()
+}
+
+#[test]
+fn a_run_continued_from_a_saved_state_repeats_bit_for_bit_with_reuse() {
+    let case = u3l2();
+    let cfg = SimulationConfig {
+        scene: case.scene,
+        ..coarse(10)
+    };
+    let mut sim = Simulation::new(cfg).unwrap();
+    drive(&mut sim, &case, 0.0, 10);
+    // As fmi2GetFMUstate does: forget the factorisation, then save.
+    sim.forget_factorization();
+    let saved = sim.save_state();
+    let t1 = sim.time();
+    let first = drive(&mut sim, &case, t1, 10);
+    assert!(
+        sim.counters().reused_solves > 0,
+        "the continuation reused no factorisation, so the test shows nothing"
+    );
+    sim.restore_state(&saved).unwrap();
+    let second = drive(&mut sim, &case, t1, 10);
+    assert_eq!(first, second);
+}
