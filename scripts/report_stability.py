@@ -45,6 +45,8 @@ BOUNDS = {"lips.upperProtrusion": (-40, 40), "lips.lowerProtrusion": (-40, 40),
           "lips.openingWidth": (0, 100), "lips.openingHeight": (0, 80),
           "lips.openingArea": (0, 5000), "jaw.opening": (-10, 60)}
 U3L2 = tuple(lx.upper_lower_all_layers(3, 2))
+#: The openers' activation of experiment 3's jaw16 (16 mm of jaw opening at mesh level 1).
+JAW16 = dict(lx.EXPERIMENT3_OPENER_LEVELS)[16.0]
 
 
 def _ramp(level, t_ramp=0.4, t_end=0.5):
@@ -90,7 +92,7 @@ def cases(fmu_vars: dict) -> dict[str, dict]:
     C["U3L2 step=50ms"] = {"params": {"solver.stepSize": 0.05}, "inputs": {s: _ramp(0.5) for s in U3L2},
                            "plan": [(0.05, 10)], "note": "paper ramp, 10 steps of 50 ms"}
     C["jaw16 step=25ms"] = {"params": {"solver.stepSize": 0.025, "scene.jaw": True},
-                            "inputs": {**{s: _ramp(0.5) for s in U3L2}, **{m: _ramp(0.2) for m in lx.JAW_OPENERS}},
+                            "inputs": {**{s: _ramp(0.5) for s in U3L2}, **{m: _ramp(JAW16) for m in lx.JAW_OPENERS}},
                             "plan": [(0.025, 20)], "note": "experiment 3 jaw16, 20 steps of 25 ms"}
     anat = sorted(n for n in fmu_vars if n.startswith("anatomy."))
     C["anatomy=default (short ramp)"] = {**short, "params": {},

@@ -171,6 +171,11 @@ impl SymmetricSolver {
         self.row_idx.len()
     }
 
+    /// Whether faer chose its supernodal (rather than simplicial) factorisation for this pattern.
+    pub fn is_supernodal(&self) -> bool {
+        matches!(self.symbolic.raw(), SymbolicCholeskyRaw::Supernodal(_))
+    }
+
     /// Number of stored entries of the factor.
     pub fn factor_nnz(&self) -> usize {
         self.symbolic.len_val()
@@ -502,7 +507,10 @@ mod tests {
 
     #[test]
     fn the_permuted_solve_is_the_amd_factor_and_solves_the_system() {
-        for m in [3, 9] {
+        // faer factorises the two small grids simplicially and the larger one supernodally:
+        // both routes of the permuted pattern (upper resp. lower triangle) are checked.
+        let mut variants = Vec::new();
+        for m in [3, 9, 14] {
             let (n, cp, ri, v) = grid(m);
             let amd = factorize_symbolic_cholesky(
                 SymbolicSparseColMatRef::new_checked(n, n, &cp, None, &ri),
@@ -512,12 +520,18 @@ mod tests {
             )
             .unwrap();
             let mut s = SymmetricSolver::new(n, cp.clone(), ri.clone()).unwrap();
+            variants.push(s.is_supernodal());
             assert_eq!(s.factor_nnz(), amd.len_val(), "m = {m}");
             assert_eq!(s.factorize(&v).unwrap(), FactorKind::Llt);
             let x: Vec<f64> = (0..n).map(|i| (i as f64 * 0.37).sin()).collect();
             let err = solve_error(&mut s, &cp, &ri, &v, &x);
             assert!(err < 1e-12, "m = {m}: {err}");
         }
+        assert_eq!(
+            variants,
+            [false, false, true],
+            "faer's choice of variant changed"
+        );
     }
 
     #[test]
