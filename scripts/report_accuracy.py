@@ -63,28 +63,39 @@ class Combo:
     step_ms: float
     mode: str  # "LI" (linearly implicit) or "N" (full Newton)
     tol: float  # only meaningful for Newton
+    #: Factorisation reuse (``solver.reuseIterations`` = REUSE_ITERATIONS at this
+    #: ``solver.reuseTolerance``); 0: off, the default.
+    reuse_tol: float = 0.0
 
     @property
     def label(self) -> str:
         s = f"L{self.level} {self.step_ms:g}ms "
-        return s + ("LI" if self.mode == "LI" else f"N{self.tol:.0e}")
+        s += "LI" if self.mode == "LI" else f"N{self.tol:.0e}"
+        return s + (f" R{self.reuse_tol:.0e}" if self.reuse_tol else "")
 
     def fineness(self) -> tuple:
-        """Sort key: larger is finer (level, then smaller step, then Newton, then tighter tol)."""
-        return (self.level, -self.step_ms, self.mode == "N", -self.tol if self.mode == "N" else 0.0)
+        """Sort key: larger is finer (level, then smaller step, then Newton, then tighter tol,
+        then direct solves before reused factorisations)."""
+        return (self.level, -self.step_ms, self.mode == "N", -self.tol if self.mode == "N" else 0.0,
+                self.reuse_tol == 0.0, -self.reuse_tol)
 
     def start_values(self) -> dict:
         return {
             "solver.stepSize": self.step_ms * 1e-3,
             "solver.fullNewton": self.mode == "N",
             "solver.tolerance": self.tol,
+            "solver.reuseIterations": REUSE_ITERATIONS if self.reuse_tol else 0,
+            "solver.reuseTolerance": self.reuse_tol or 1e-8,
         }
 
     def is_default(self) -> bool:
-        return (self.level, self.step_ms, self.mode) == (DEFAULT["level"], DEFAULT["step_ms"], DEFAULT["mode"])
+        return ((self.level, self.step_ms, self.mode, self.reuse_tol)
+                == (DEFAULT["level"], DEFAULT["step_ms"], DEFAULT["mode"], 0.0))
 
 
 STEPS = (1.0, 2.5, 5.0, 10.0, 25.0, 50.0)
+#: Conjugate-gradient iterations of the factorisation-reuse combinations.
+REUSE_ITERATIONS = 10
 TOLS = (1e-4, 1e-6, 1e-8)
 
 
@@ -104,6 +115,10 @@ def full_grid() -> tuple[list[Combo], Combo, list[Combo]]:
     # The linearly implicit step against full Newton at the reference's step, on level 1: the
     # reference itself is linearly implicit because full Newton at level 3 costs 3-4x more.
     c.update([Combo(1, 2.5, "N", 1e-8), Combo(1, 2.5, "LI", 1e-6)])
+    # Factorisation reuse (opt-in) at the default step, where a factorisation costs most.
+    for lev in (1, 2):
+        for rt in (1e-6, 1e-8):
+            c.add(Combo(lev, 5.0, "LI", 1e-6, rt))
     ref = Combo(3, 2.5, "LI", 1e-6)
     neighbours = [Combo(2, 2.5, "LI", 1e-6), Combo(3, 5.0, "LI", 1e-6)]
     c.update([ref, *neighbours])
@@ -308,7 +323,8 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> i
             if "fmi2SetReal failed with status 3" in d.get("error", ""):  # logs of older versions
                 d["error"] = "fmi2Discard (a step was rejected; fmpy then called fmi2SetReal in stepFailed)"
             row = {"case": case, "level": c.level, "step_ms": c.step_ms, "mode": c.mode,
-                   "tolerance": c.tol if c.mode == "N" else "", "label": c.label,
+                   "tolerance": c.tol if c.mode == "N" else "",
+                   "reuse_tolerance": c.reuse_tol or "", "label": c.label,
                    "status": "ok" if d.get("ok") else d.get("error", "failed"),
                    "wall_s": d.get("wall_s", math.nan), "process_s": d.get("process_s", math.nan),
                    "peak_rss_mb": d.get("peak_rss_mb", math.nan),
