@@ -75,11 +75,16 @@ pub struct SolverSettings {
     /// under 0.05 at the default κ; `f64::INFINITY` disables the check.
     pub max_volume_change: f64,
     /// Reuse of the last factorisation: each later solve runs conjugate gradients preconditioned
-    /// with it, up to this many iterations, before factorising anew (0, the default: factorise at
-    /// every solve). A solve that needed more than half the limit makes the next one factorise; a
-    /// change of the step size, a restored state and
-    /// [`crate::simulation::Simulation::forget_factorization`] (called by `fmi2GetFMUstate`) also
-    /// force one, so that a run continued from a saved state repeats the original bit for bit.
+    /// with it, up to this many iterations (at most [`MAX_REUSE_ITERATIONS`]), before factorising
+    /// anew (0, the default: factorise at every solve). A solve that needed more than half the
+    /// limit makes the next one factorise; so do a change of the step size, a restored state and
+    /// [`crate::simulation::Simulation::forget_factorization`]. `fmi2GetFMUstate` calls the
+    /// latter, so that the run continued after it and the run continued from the restored state
+    /// repeat each other bit for bit; a library caller of
+    /// [`crate::simulation::Simulation::save_state`] calls it too for the same guarantee. The
+    /// price: taking a state changes the continuation by up to the tolerance (its next solve
+    /// factorises), and a master that saves a state at every communication step gets no reuse
+    /// on each step's first solve.
     /// Measured (U3L2, 500 ms, half model, CPU s on one core, `lipjaw reproduce --experiment 2
     /// --case U3L2 --level L --reuse-iterations 10 --reuse-tolerance T`): the conjugate gradients
     /// take 4–6 iterations, and one triangular solve pair costs about 1/11 of a factorisation at
@@ -92,6 +97,10 @@ pub struct SolverSettings {
     /// right-hand side's (an estimate of the relative energy-norm error of the solve).
     pub reuse_tolerance: f64,
 }
+
+/// Largest [`SolverSettings::reuse_iterations`] accepted (the FMU's `solver.reuseIterations`
+/// maximum).
+pub const MAX_REUSE_ITERATIONS: usize = 1000;
 
 impl Default for SolverSettings {
     fn default() -> Self {

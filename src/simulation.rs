@@ -259,6 +259,16 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
             format!("{rt} must be in (0, 1)"),
         ));
     }
+    let ri = cfg.solver.reuse_iterations;
+    if ri > crate::config::MAX_REUSE_ITERATIONS {
+        return Err(config_error(
+            "solver.reuseIterations",
+            format!(
+                "{ri} must be at most {}",
+                crate::config::MAX_REUSE_ITERATIONS
+            ),
+        ));
+    }
     Ok(())
 }
 
@@ -620,7 +630,9 @@ impl Simulation {
         self.built.model.invalidate_factorization();
     }
 
-    /// A restorable copy of the state.
+    /// A restorable copy of the state. With factorisation reuse on, call
+    /// [`Simulation::forget_factorization`] first if the run continued from here must equal the
+    /// run continued from the restored state bit for bit.
     pub fn save_state(&self) -> SimState {
         let s = self.built.model.save_state();
         let mut values = Vec::new();

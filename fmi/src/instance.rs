@@ -609,19 +609,22 @@ impl Instance {
         let reason = match result {
             Ok(stats) => {
                 let sim = self.sim.as_ref().expect("present");
+                let counters = sim.counters();
                 match self.output_values(sim, &stats) {
                     Some(out) => {
                         self.store_outputs(out);
                         self.time = t + h;
                         self.state = State::StepComplete;
                         let msg = format!(
-                            "t = {}: {} internal steps, {} halved, {} Newton iterations, max |J-1| = {:.3e}, max penetration = {:.3e} mm",
+                            "t = {}: {} internal steps, {} halved, {} Newton iterations, max |J-1| = {:.3e}, max penetration = {:.3e} mm; since instantiation {} factorisations, {} reused",
                             self.time,
                             stats.internal_steps,
                             stats.substeps,
                             stats.newton_iterations,
                             stats.max_volume_change,
-                            stats.max_penetration_mm
+                            stats.max_penetration_mm,
+                            counters.factorizations,
+                            counters.reused_solves
                         );
                         self.log(Status::Ok, Category::Solver, &msg);
                         return Status::Ok;

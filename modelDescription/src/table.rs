@@ -1108,12 +1108,12 @@ fn param_info(p: Parameter) -> ParamInfo {
             None,
             Some(0.0),
             Some(1000.0),
-            "Conjugate-gradient iterations preconditioned with the last factorisation before factorising anew (0: factorise at every solve)",
+            "Conjugate-gradient iterations preconditioned with the last factorisation before factorising anew (0: factorise at every solve); fmi2GetFMUstate and fmi2SetFMUstate make the next solve factorise",
         ),
         Parameter::ReuseTolerance => dimless(
             "solver.reuseTolerance",
             0.0,
-            "Convergence of the reused-factorisation solves: preconditioned residual relative to the right-hand side's (> 0)",
+            "Convergence of the reused-factorisation solves: preconditioned residual relative to the right-hand side's, in (0, 1)",
         ),
     }
 }

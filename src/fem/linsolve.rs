@@ -323,57 +323,49 @@ impl SymmetricSolver {
         for (bi, &old) in b.iter_mut().zip(&self.fwd) {
             *bi = rhs[old];
         }
-        // x₀ = M⁻¹ b, the old factorisation's solution.
-        x.copy_from_slice(&b);
-        self.precondition(&mut x);
-        let norm_b = b.iter().zip(&x).map(|(u, v)| u * v).sum::<f64>().sqrt();
+        // x₀ = 0: the first iterate is the energy-optimal multiple of the old factorisation's
+        // solution M⁻¹ b, and every iteration counted costs one product and one preconditioning.
+        x.iter_mut().for_each(|v| *v = 0.0);
+        r.copy_from_slice(&b);
+        z.copy_from_slice(&r);
+        self.precondition(&mut z);
+        let mut rz: f64 = r.iter().zip(&z).map(|(u, v)| u * v).sum();
+        let norm_b = rz.sqrt();
         let mut result = None;
-        if norm_b.is_finite() {
-            if norm_b == 0.0 {
-                result = Some(0);
-            } else {
-                self.permuted_product(&x, &mut ap);
+        if rz == 0.0 {
+            result = Some(0);
+        } else if norm_b.is_finite() {
+            p.copy_from_slice(&z);
+            for it in 1..=reuse.max_iterations {
+                self.permuted_product(&p, &mut ap);
+                let pap: f64 = p.iter().zip(&ap).map(|(u, v)| u * v).sum();
+                // Not positive (or NaN): the matrix is not positive definite.
+                if pap.is_nan() || pap <= 0.0 {
+                    break;
+                }
+                let alpha = rz / pap;
                 for i in 0..self.n {
-                    r[i] = b[i] - ap[i];
+                    x[i] += alpha * p[i];
+                    r[i] -= alpha * ap[i];
                 }
                 z.copy_from_slice(&r);
                 self.precondition(&mut z);
-                let mut rz: f64 = r.iter().zip(&z).map(|(u, v)| u * v).sum();
-                p.copy_from_slice(&z);
-                for it in 1..=reuse.max_iterations {
-                    if !(rz.is_finite() && rz >= 0.0) {
-                        break;
-                    }
-                    if rz.sqrt() <= reuse.tolerance * norm_b {
-                        result = Some(it - 1);
-                        break;
-                    }
-                    self.permuted_product(&p, &mut ap);
-                    let pap: f64 = p.iter().zip(&ap).map(|(u, v)| u * v).sum();
-                    // Not positive (or NaN): the matrix is not positive definite.
-                    if pap.is_nan() || pap <= 0.0 {
-                        break;
-                    }
-                    let alpha = rz / pap;
-                    for i in 0..self.n {
-                        x[i] += alpha * p[i];
-                        r[i] -= alpha * ap[i];
-                    }
-                    z.copy_from_slice(&r);
-                    self.precondition(&mut z);
-                    let rz_new: f64 = r.iter().zip(&z).map(|(u, v)| u * v).sum();
-                    if rz_new.is_finite()
-                        && rz_new >= 0.0
-                        && rz_new.sqrt() <= reuse.tolerance * norm_b
-                    {
-                        result = Some(it);
-                        break;
-                    }
-                    let beta = rz_new / rz;
-                    rz = rz_new;
-                    for i in 0..self.n {
-                        p[i] = z[i] + beta * p[i];
-                    }
+                let rz_new: f64 = r.iter().zip(&z).map(|(u, v)| u * v).sum();
+                if !rz_new.is_finite() {
+                    break;
+                }
+                // |rz| so that a round-off-level negative value at convergence still converges.
+                if rz_new.abs().sqrt() <= reuse.tolerance * norm_b {
+                    result = Some(it);
+                    break;
+                }
+                if rz_new < 0.0 {
+                    break;
+                }
+                let beta = rz_new / rz;
+                rz = rz_new;
+                for i in 0..self.n {
+                    p[i] = z[i] + beta * p[i];
                 }
             }
         }
@@ -577,8 +569,17 @@ mod tests {
 
     #[test]
     fn a_reused_factorisation_solves_a_changed_matrix_to_the_tolerance() {
-        let (n, cp, ri, v) = grid(6);
+        // grid(6) is factorised simplicially (upper triangle stored), grid(14) supernodally
+        // (lower): the product and the preconditioner run on both.
+        for m in [6, 14] {
+            reused_solve_on_grid(m);
+        }
+    }
+
+    fn reused_solve_on_grid(m: usize) {
+        let (n, cp, ri, v) = grid(m);
         let mut s = SymmetricSolver::new(n, cp.clone(), ri.clone()).unwrap();
+        assert_eq!(s.is_supernodal(), m > 9);
         let reuse = Reuse {
             max_iterations: 50,
             tolerance: 1e-12,
@@ -614,8 +615,8 @@ mod tests {
         s.factorize(&v2).unwrap();
         assert_eq!(
             s.solve_reused(&v2, &mut b, reuse),
-            Some(0),
-            "same matrix: x₀ is exact"
+            Some(1),
+            "same matrix: the first iterate is exact"
         );
         assert!(max_diff(&b, &x) < 1e-12);
     }

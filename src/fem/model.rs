@@ -19,6 +19,7 @@
 use super::error::{ModelError, StepError};
 use super::hex8::{self, ElementError, ElementGeometry, ElementOutput};
 use super::linsolve::{Reuse, SymmetricSolver};
+use crate::config::MAX_REUSE_ITERATIONS;
 use crate::config::{MassKind, SolverSettings};
 use crate::fem::contributor::{ForceContributor, GradientSink};
 use crate::material::{FibreState, MuscleMaterial, TissueMaterial};
@@ -373,6 +374,11 @@ impl Model {
                 "settings.tolerance",
                 settings.tolerance,
                 settings.tolerance > 0.0,
+            ),
+            (
+                "settings.reuse_tolerance",
+                settings.reuse_tolerance,
+                reuse_settings_ok(&settings),
             ),
         ] {
             if !(v.is_finite() && ok) {
@@ -826,6 +832,15 @@ impl Model {
         {
             return Err(StepError::Input {
                 what: "settings: step_size, tolerance and max_penetration must be positive".into(),
+            });
+        }
+        if !reuse_settings_ok(&s) {
+            return Err(StepError::Input {
+                what: format!(
+                    "settings: reuse_tolerance must be in (0, 1) and reuse_iterations at most \
+                     {MAX_REUSE_ITERATIONS} (got {} and {})",
+                    s.reuse_tolerance, s.reuse_iterations
+                ),
             });
         }
         let mass = self.settings.mass;
@@ -1639,4 +1654,10 @@ impl GradientSink for Sink<'_> {
             self.dropped += 1;
         }
     }
+}
+
+/// The factorisation-reuse settings are usable: tolerance in (0, 1), at most
+/// [`MAX_REUSE_ITERATIONS`] iterations.
+fn reuse_settings_ok(s: &SolverSettings) -> bool {
+    s.reuse_tolerance > 0.0 && s.reuse_tolerance < 1.0 && s.reuse_iterations <= MAX_REUSE_ITERATIONS
 }

@@ -109,6 +109,7 @@ INVALID = [
     ("solver.maxVolumeChange", 0.0),
     ("solver.contactAugmentations", -1),
     ("solver.reuseIterations", -1),
+    ("solver.reuseIterations", 1001),
     ("solver.reuseTolerance", 0.0),
     ("solver.reuseTolerance", 1.0),
     (lx.MESH_LEVEL_PARAM, 99),

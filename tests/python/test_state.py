@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+import re
+
 import pytest
 
 import lipjaw_experiments as lx
@@ -13,16 +15,30 @@ INPUTS = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
 N0, N1 = 12, 12
 
 
-@pytest.mark.parametrize("reuse", [0, 10], ids=["factorise", "reuse-factorisation"])
+REUSE = [0, 10]
+REUSE_IDS = ["factorise", "reuse-factorisation"]
+
+
+def reused_solves(inst: Instance) -> int:
+    """Reused factorisations since instantiation, from the last fmi2DoStep log line."""
+    lines = [r.message for r in inst.logs() if "reused" in r.message]
+    assert lines, inst.log_text()
+    return int(re.search(r"(\d+) reused", lines[-1]).group(1))
+
+
+@pytest.mark.parametrize("reuse", REUSE, ids=REUSE_IDS)
 def test_get_set_state_continues_bit_for_bit(fmu, reuse):
     # With solver.reuseIterations > 0 the solves reuse older factorisations; fmi2GetFMUstate and
     # fmi2SetFMUstate both make the next solve factorise, so the continuations still agree.
-    with Instance(fmu) as inst:
+    with Instance(fmu, logging_on=True) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0, "solver.reuseIterations": reuse})
         drive(inst, INPUTS, 0.0, N0)
         st, s = inst.get_state()
         assert st == OK and s.value, inst.log_text()
+        before = reused_solves(inst)
         first = drive(inst, INPUTS, N0 * H, N1)
+        # The continuation reused factorisations exactly when asked to (else this shows nothing).
+        assert (reused_solves(inst) > before) == (reuse > 0)
         assert inst.set_state(s) == OK
         second = drive(inst, INPUTS, N0 * H, N1)
         assert inst.free_state(s) == OK
@@ -47,9 +63,10 @@ def test_get_state_twice_updates_in_place(fmu):
         assert before.keys() == after.keys()
 
 
-def test_serialized_state_restores_in_another_instance(fmu):
+@pytest.mark.parametrize("reuse", REUSE, ids=REUSE_IDS)
+def test_serialized_state_restores_in_another_instance(fmu, reuse):
     with Instance(fmu) as a:
-        a.initialize({lx.MESH_LEVEL_PARAM: 0})
+        a.initialize({lx.MESH_LEVEL_PARAM: 0, "solver.reuseIterations": reuse})
         drive(a, INPUTS, 0.0, N0)
         st, s = a.get_state()
         assert st == OK
@@ -58,7 +75,7 @@ def test_serialized_state_restores_in_another_instance(fmu):
         first = drive(a, INPUTS, N0 * H, N1)
         a.free_state(s)
     with Instance(fmu) as b:
-        b.initialize({lx.MESH_LEVEL_PARAM: 0})
+        b.initialize({lx.MESH_LEVEL_PARAM: 0, "solver.reuseIterations": reuse})
         st, s2 = b.deserialize(data)
         assert st == OK, b.log_text()
         assert b.set_state(s2) == OK, b.log_text()
