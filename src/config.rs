@@ -87,7 +87,7 @@ pub struct SolverSettings {
     /// on each step's first solve.
     /// Measured (U3L2, 500 ms, half model, CPU s on one core, `lipjaw reproduce --experiment 2
     /// --case U3L2 --level L --reuse-iterations 10 --reuse-tolerance T`): the conjugate gradients
-    /// take 4–6 iterations, and one triangular solve pair costs about 1/11 of a factorisation at
+    /// take 5–7 iterations, and one triangular solve pair costs about 1/11 of a factorisation at
     /// every level (memory-bound), so reuse saves nothing at levels 0–1 (medians of 5: level 1
     /// 1.64 s off, 1.60 s at 1e-6, 1.65 s at 1e-8) and 21 % at level 2 with 1e-6 (33.2 → 26.3 s;
     /// 5 % at 1e-8). Off by default: at 1e-5 the step-input scenario of
