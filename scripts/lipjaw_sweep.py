@@ -590,10 +590,13 @@ def run_sweep(sweep: Sweep, fmu: os.PathLike, out: os.PathLike, scheduler: str |
                 bar = Progress(len(todo)) if progress else None
                 for fut in as_completed(futs):
                     c = futs[fut]
-                    if fut.status == "finished":
+                    # result(), not a look at fut.status: a finished case whose worker died
+                    # before its row was written has lost its result and is being recomputed
+                    # (status "pending" again); result() waits for the recomputed row, where
+                    # exception() returned None and the row used to be recorded as an "error".
+                    try:
                         row = fut.result()
-                    else:
-                        exc = fut.exception()
+                    except Exception as exc:  # noqa: BLE001 - a lost or failed case becomes a row
                         lost = isinstance(exc, KilledWorker)
                         row = {"case_id": c.case_id, "status": "lost" if lost else "error",
                                "reason": f"{type(exc).__name__}: {exc}", "wall_s": "",

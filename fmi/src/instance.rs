@@ -690,10 +690,8 @@ impl Instance {
             self.state,
             State::StepComplete | State::StepFailed | State::Terminated | State::Error
         );
-        if has_sim {
-            if let Some(sim) = self.sim.as_mut() {
-                sim.forget_factorization();
-            }
+        if has_sim && let Some(sim) = self.sim.as_mut() {
+            sim.forget_factorization();
         }
         FmuState {
             state: self.state,

@@ -106,7 +106,10 @@ def test_lost_worker_loses_no_finished_row(client, fmu_file, tmp_path):
     # test asserts what the issue asks — no finished result is lost, every row is complete — and
     # not that all other cases succeed.
     # (A second clean-clone run recorded two "error" rows, ok = 1: the reasons are now in the
-    # message, so that the next occurrence names its cause.)
+    # message, so that the next occurrence names its cause.) Likely cause, fixed in session 4:
+    # a case that finished on the worker that died next lost its result, was recomputed, and
+    # run_sweep looked at its status while it was pending again, recording "error" with no
+    # exception; it now waits for the recomputed result.
     assert len(rows) == 4 and s["counts"]["lost"] == 1 and s["counts"]["ok"] >= 2, (
         s["counts"], {cid: (r["status"], r["reason"]) for cid, r in rows.items()})
     assert rows[CRASH_ID]["status"] == "lost"
