@@ -243,6 +243,8 @@ impl TissueMaterial {
     ///
     /// W = c10(Ī1−3) + c01(Ī2−3) + c11(Ī1−3)(Ī2−3) + c20(Ī1−3)² + c02(Ī2−3)²,
     /// Ī1 = J^(−2/3) I1, Ī2 = J^(−4/3) I2, J = √I3. `c` must be symmetric positive definite.
+    // Inlined so that the AVX2 entry of `hex8::evaluate` compiles it with AVX2 too.
+    #[inline(always)]
     pub fn response(
         &self,
         c: &Mat3,

@@ -170,6 +170,32 @@ fn deformed(scale: f64) -> [Vec3; 8] {
     })
 }
 
+/// The run-time AVX2 dispatch of `evaluate` (where the CPU has AVX2) gives the baseline kernel's
+/// numbers bit for bit: no fused multiply-add, no reassociation.
+#[test]
+fn the_dispatched_kernel_equals_the_baseline_kernel_bit_for_bit() {
+    let m = MuscleMaterial::default();
+    let fs = FibreState {
+        law: &m,
+        a0: Vec3::new(0.6, 0.0, 0.8),
+        activation: 0.4,
+    };
+    let geom = ElementGeometry::new(&distorted_reference()).unwrap();
+    let x = deformed(0.6);
+    let tissue = TissueMaterial::default();
+    for fibre in [None, Some(&fs)] {
+        let (mut a, mut b) = (ElementOutput::default(), ElementOutput::default());
+        evaluate(&geom, &x, &tissue, fibre, true, &mut a).unwrap();
+        lipjaw::fem::hex8::evaluate_baseline(&geom, &x, &tissue, fibre, true, &mut b).unwrap();
+        let bits = |o: &ElementOutput| {
+            let mut v: Vec<u64> = o.force.iter().chain(&o.tangent).map(|f| f.to_bits()).collect();
+            v.extend([o.energy.to_bits(), o.min_det_f.to_bits(), o.theta.to_bits()]);
+            v
+        };
+        assert!(bits(&a) == bits(&b), "fibre {}", fibre.is_some());
+    }
+}
+
 #[test]
 fn tangent_and_force_match_finite_differences_on_distorted_element() {
     let m = MuscleMaterial::default();

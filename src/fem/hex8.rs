@@ -171,7 +171,59 @@ impl Default for ElementOutput {
 /// `fibre`, when given, adds the muscle term with its reference direction and activation.
 /// Fails with [`ElementError::Inverted`] when det F ≤ 0 at any Gauss point (the caller names the
 /// element).
+///
+/// On x86-64 CPUs with AVX2 the same code runs compiled for AVX2 (chosen at run time, so the
+/// binary stays baseline x86-64): wider registers only, no fused multiply-add and no
+/// reassociation, so the results are bit-identical to the baseline build's.
 pub fn evaluate(
+    geom: &ElementGeometry,
+    x: &[Vec3; 8],
+    tissue: &TissueMaterial,
+    fibre: Option<&FibreState<'_>>,
+    want_tangent: bool,
+    out: &mut ElementOutput,
+) -> Result<(), ElementError> {
+    #[cfg(target_arch = "x86_64")]
+    {
+        if std::arch::is_x86_feature_detected!("avx2") {
+            // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of a
+            // `target_feature(enable = "avx2")` function.
+            return unsafe { evaluate_avx2(geom, x, tissue, fibre, want_tangent, out) };
+        }
+    }
+    evaluate_body(geom, x, tissue, fibre, want_tangent, out)
+}
+
+/// [`evaluate`] without the run-time dispatch: the kernel compiled for baseline x86-64 (tests check
+/// that the AVX2 path changes no bit).
+pub fn evaluate_baseline(
+    geom: &ElementGeometry,
+    x: &[Vec3; 8],
+    tissue: &TissueMaterial,
+    fibre: Option<&FibreState<'_>>,
+    want_tangent: bool,
+    out: &mut ElementOutput,
+) -> Result<(), ElementError> {
+    evaluate_body(geom, x, tissue, fibre, want_tangent, out)
+}
+
+/// [`evaluate`] compiled with AVX2 enabled.
+#[cfg(target_arch = "x86_64")]
+#[target_feature(enable = "avx2")]
+unsafe fn evaluate_avx2(
+    geom: &ElementGeometry,
+    x: &[Vec3; 8],
+    tissue: &TissueMaterial,
+    fibre: Option<&FibreState<'_>>,
+    want_tangent: bool,
+    out: &mut ElementOutput,
+) -> Result<(), ElementError> {
+    evaluate_body(geom, x, tissue, fibre, want_tangent, out)
+}
+
+/// The element kernel; inlined into both entry points of [`evaluate`].
+#[inline(always)]
+fn evaluate_body(
     geom: &ElementGeometry,
     x: &[Vec3; 8],
     tissue: &TissueMaterial,
