@@ -188,7 +188,12 @@ fn the_dispatched_kernel_equals_the_baseline_kernel_bit_for_bit() {
         evaluate(&geom, &x, &tissue, fibre, true, &mut a).unwrap();
         lipjaw::fem::hex8::evaluate_baseline(&geom, &x, &tissue, fibre, true, &mut b).unwrap();
         let bits = |o: &ElementOutput| {
-            let mut v: Vec<u64> = o.force.iter().chain(&o.tangent).map(|f| f.to_bits()).collect();
+            let mut v: Vec<u64> = o
+                .force
+                .iter()
+                .chain(&o.tangent)
+                .map(|f| f.to_bits())
+                .collect();
             v.extend([o.energy.to_bits(), o.min_det_f.to_bits(), o.theta.to_bits()]);
             v
         };

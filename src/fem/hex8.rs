@@ -191,20 +191,7 @@ pub fn evaluate(
             return unsafe { evaluate_avx2(geom, x, tissue, fibre, want_tangent, out) };
         }
     }
-    evaluate_body(geom, x, tissue, fibre, want_tangent, out)
-}
-
-/// [`evaluate`] without the run-time dispatch: the kernel compiled for baseline x86-64 (tests check
-/// that the AVX2 path changes no bit).
-pub fn evaluate_baseline(
-    geom: &ElementGeometry,
-    x: &[Vec3; 8],
-    tissue: &TissueMaterial,
-    fibre: Option<&FibreState<'_>>,
-    want_tangent: bool,
-    out: &mut ElementOutput,
-) -> Result<(), ElementError> {
-    evaluate_body(geom, x, tissue, fibre, want_tangent, out)
+    evaluate_baseline(geom, x, tissue, fibre, want_tangent, out)
 }
 
 /// [`evaluate`] compiled with AVX2 enabled.
@@ -218,12 +205,13 @@ unsafe fn evaluate_avx2(
     want_tangent: bool,
     out: &mut ElementOutput,
 ) -> Result<(), ElementError> {
-    evaluate_body(geom, x, tissue, fibre, want_tangent, out)
+    evaluate_baseline(geom, x, tissue, fibre, want_tangent, out)
 }
 
-/// The element kernel; inlined into both entry points of [`evaluate`].
+/// [`evaluate`] without the run-time dispatch: the kernel compiled for baseline x86-64 (a test
+/// checks that the AVX2 path changes no bit). Inlined into both entry points of [`evaluate`].
 #[inline(always)]
-fn evaluate_body(
+pub fn evaluate_baseline(
     geom: &ElementGeometry,
     x: &[Vec3; 8],
     tissue: &TissueMaterial,
