@@ -91,6 +91,26 @@ pub struct AnatomyParams {
     /// opening, level 0); at 3 (level 1) H falls by 0.4 mm and the deep-largest order still
     /// breaks (ring 2: M 69.5 < S 70.8 mm²). Not adopted: the default stays 4.
     pub oo_loop_exponent: f64,
+    /// Frontal-plane bow of the OO rings (mm): the grid rows above the lip opening arch upwards
+    /// and those below it downwards by this much at the midline, falling as (1 − (2u/mouth
+    /// width)²)² to zero at the mouth corners; the bow is reached over the first ring (the
+    /// margin itself, and so the rest opening, stays as it is) and kept out to the rim. The
+    /// fibres follow the bowed rows. A curved band under tension T presses towards its centre of
+    /// curvature with T·κ, so bowed rings press the lips towards the opening, which straight
+    /// bands along a straight slit cannot (README, "Experiment 1: why a single ring does not
+    /// close the lips"). Default 0 (straight rows).
+    pub oo_ring_bow_mm: f64,
+    /// Clearance between the lip margin's deep surface and the teeth at rest (mm): the deep
+    /// surface stands this far in front of the incisors on the slit, falling linearly to zero
+    /// two OO rings away (and over the last ring width before the mouth corners), while the skin
+    /// keeps its place (the margin is thinner by as much). The margin is then not backed by the
+    /// teeth and can roll back before it touches them. Default 0 (the lips rest on the teeth up
+    /// to the margin).
+    pub margin_teeth_gap_mm: f64,
+    /// Thinning of the lips towards the margin (mm): the skin surface steps back by this much on
+    /// the slit, falling linearly to zero two OO rings away, with the same weight as
+    /// `margin_teeth_gap_mm` (the lip never gets thinner than 2 mm). Default 0 (no taper).
+    pub lip_margin_taper_mm: f64,
 }
 
 impl Default for AnatomyParams {
@@ -114,6 +134,9 @@ impl Default for AnatomyParams {
             rest_opening_width_mm: 30.0,
             mandible_attachment_depth_mm: 17.0,
             oo_loop_exponent: 4.0,
+            oo_ring_bow_mm: 0.0,
+            margin_teeth_gap_mm: 0.0,
+            lip_margin_taper_mm: 0.0,
         }
     }
 }
@@ -169,6 +192,9 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
         8.0,
         43.0,
     ),
+    ("ooRingBow", |a| a.oo_ring_bow_mm, 0.0, 10.0),
+    ("marginTeethGap", |a| a.margin_teeth_gap_mm, 0.0, 4.0),
+    ("lipMarginTaper", |a| a.lip_margin_taper_mm, 0.0, 6.0),
 ];
 
 /// Admissible range of [`AnatomyParams::oo_loop_exponent`] (dimensionless, so not in
@@ -197,6 +223,9 @@ impl AnatomyParams {
             "restOpeningWidth" => &mut self.rest_opening_width_mm,
             "mandibleAttachmentDepth" => &mut self.mandible_attachment_depth_mm,
             "ooLoopExponent" => &mut self.oo_loop_exponent,
+            "ooRingBow" => &mut self.oo_ring_bow_mm,
+            "marginTeethGap" => &mut self.margin_teeth_gap_mm,
+            "lipMarginTaper" => &mut self.lip_margin_taper_mm,
             _ => return None,
         })
     }

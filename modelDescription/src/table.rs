@@ -519,6 +519,13 @@ fn anatomy_description(name: &str) -> &'static str {
         "mandibleAttachmentDepth" => {
             "Depth below the lip opening from which the deep lower face is attached to the mandible"
         }
+        "ooRingBow" => {
+            "Frontal-plane bow of the OO rings at the midline, towards the opening (0: straight)"
+        }
+        "marginTeethGap" => {
+            "Clearance between the lip margin's deep surface and the teeth at rest (0: backed)"
+        }
+        "lipMarginTaper" => "Thinning of the lips towards the margin (0: no taper)",
         other => panic!("anatomy parameter {other} has no FMU description"),
     }
 }

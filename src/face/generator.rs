@@ -218,10 +218,37 @@ impl Geometry {
         let l = lip_u * lip_v.max(0.0);
         l * lip_front + (1.0 - l) * tissue_front
     }
-    fn position(&self, u: f64, v: f64, w: f64) -> Vec3 {
+    /// Frontal-plane bow of the grid rows (mm, away from the slit): `oo_ring_bow_mm` at the
+    /// midline, falling as (1 − (u/u₀)²)² to zero at the mouth corners, reached over the first
+    /// OO ring (zero on the slit itself, so the rest opening is unchanged). Rows above the slit
+    /// arch upwards and rows below it downwards: the rings curve round the opening.
+    fn bow(&self, u: f64, vg: f64) -> f64 {
+        let b = self.a.oo_ring_bow_mm;
+        if b == 0.0 {
+            return 0.0;
+        }
+        let u0 = 0.5 * self.a.mouth_width_mm;
+        let across = (1.0 - (u / u0).powi(2)).max(0.0).powi(2);
+        let ramp = (vg.abs() / self.a.oo_ring_width_mm).min(1.0);
+        vg.signum() * b * across * ramp
+    }
+    /// Weight of the lip margin (1 on the slit, falling linearly to 0 two OO rings away and
+    /// smoothly to 0 over the last ring width before the mouth corners): where
+    /// `margin_teeth_gap_mm` and `lip_margin_taper_mm` act.
+    fn margin(&self, u: f64, vg: f64) -> f64 {
+        let a = &self.a;
+        if a.margin_teeth_gap_mm == 0.0 && a.lip_margin_taper_mm == 0.0 {
+            return 0.0;
+        }
+        let u0 = 0.5 * a.mouth_width_mm;
+        let w = a.oo_ring_width_mm;
+        (1.0 - vg.abs() / (2.0 * w)).max(0.0) * (1.0 - smoothstep(u.abs(), u0 - w, u0))
+    }
+    /// Position of grid point (u, v, w) with margin weight `m` (see [`Geometry::margin`]).
+    fn position(&self, u: f64, v: f64, w: f64, m: f64) -> Vec3 {
         let n = self.normal(u);
-        let deep = self.deep_offset(v);
-        let skin = self.skin_offset(u, v).max(deep + 2.0);
+        let deep = self.deep_offset(v) + self.a.margin_teeth_gap_mm * m;
+        let skin = (self.skin_offset(u, v) - self.a.lip_margin_taper_mm * m).max(deep + 2.0);
         self.arch(u, v) + n * (deep + w * (skin - deep))
     }
 }
@@ -320,8 +347,10 @@ pub fn build_face_part(
                  nodes: &mut Vec<Vec3>,
                  param: &mut Vec<(f64, f64, f64)>| {
         let s = if vg != 0.0 { vg.signum() } else { sign };
-        let v = vg + s * 0.5 * gap * lens(u) * (1.0 - vg.abs() / decay).max(0.0);
-        nodes.push(geo.position(u, v, w) * 1e-3);
+        let v = vg
+            + s * 0.5 * gap * lens(u) * (1.0 - vg.abs() / decay).max(0.0)
+            + geo.bow(u, vg);
+        nodes.push(geo.position(u, v, w, geo.margin(u, vg)) * 1e-3);
         param.push((u, vg, w));
         nodes.len() - 1
     };
@@ -558,7 +587,7 @@ pub fn build_face_part(
     };
     let report = MeshReport::of(&mesh, face_nodes);
     let fibre = fibre_directions(&a, &element_oo, &element_param, |u, v, w| {
-        geo.position(u, v, w)
+        geo.position(u, v + geo.bow(u, v), w, geo.margin(u, v))
     });
     let upper_incisor = Vec3::new(0.0, e, 0.0) * 1e-3;
     let mut model = FaceModel {
