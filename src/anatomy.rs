@@ -193,7 +193,7 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
         43.0,
     ),
     ("ooRingBow", |a| a.oo_ring_bow_mm, 0.0, 10.0),
-    ("marginTeethGap", |a| a.margin_teeth_gap_mm, 0.0, 4.0),
+    ("marginTeethGap", |a| a.margin_teeth_gap_mm, 0.0, 6.0),
     ("lipMarginTaper", |a| a.lip_margin_taper_mm, 0.0, 6.0),
 ];
 

@@ -757,6 +757,49 @@ mod tests {
     }
 
     #[test]
+    fn bowed_rings_arch_away_from_the_opening_and_the_margin_clears_the_teeth() {
+        let straight = AnatomyParams {
+            oo_ring_bow_mm: 0.0,
+            margin_teeth_gap_mm: 0.0,
+            ..Default::default()
+        };
+        let bowed = AnatomyParams {
+            oo_ring_bow_mm: 2.0,
+            margin_teeth_gap_mm: 3.0,
+            ..straight
+        };
+        let (f0, f1) = (
+            build_face(&straight, MeshLevel::Coarse).unwrap(),
+            build_face(&bowed, MeshLevel::Coarse).unwrap(),
+        );
+        assert_eq!(f0.mesh.nodes.len(), f1.mesh.nodes.len());
+        assert!(f1.report.min_scaled_jacobian > 0.2);
+        // Skin nodes on the midline: those one ring or more from the slit are 2 mm further from
+        // it; the margin itself stays (the rest opening is unchanged).
+        let rw = straight.oo_ring_width_mm * 1e-3;
+        for (&n0, &n1) in f0.midline_skin.iter().zip(&f1.midline_skin) {
+            let (y0, y1) = (f0.mesh.nodes[n0].y, f1.mesh.nodes[n1].y);
+            if y0.abs() >= rw + 0.5e-3 {
+                assert!(((y1 - y0).abs() - 2e-3).abs() < 1e-9, "{y0} → {y1}");
+                assert_eq!(y1.signum(), y0.signum());
+            }
+        }
+        // The deep margin nodes at the midline stand the clearance in front of the teeth.
+        for (f, want) in [(&f0, 0.0), (&f1, 3e-3)] {
+            let mut checked = 0;
+            for &n in f.upper_margin_nodes.iter().chain(&f.lower_margin_nodes) {
+                let p = f.mesh.nodes[n];
+                if p.x.abs() < 1e-9 && f.deep_free_nodes.contains(&n) {
+                    let (g, _, _) = f.teeth.gap(&p);
+                    assert!((g - want).abs() < 1e-9, "gap {g}, expected {want}");
+                    checked += 1;
+                }
+            }
+            assert_eq!(checked, 2, "one upper and one lower deep margin node on the midline");
+        }
+    }
+
+    #[test]
     fn bad_anatomy_is_refused_by_name() {
         let a = AnatomyParams {
             oo_ring_width_mm: 100.0,
