@@ -347,9 +347,7 @@ pub fn build_face_part(
                  nodes: &mut Vec<Vec3>,
                  param: &mut Vec<(f64, f64, f64)>| {
         let s = if vg != 0.0 { vg.signum() } else { sign };
-        let v = vg
-            + s * 0.5 * gap * lens(u) * (1.0 - vg.abs() / decay).max(0.0)
-            + geo.bow(u, vg);
+        let v = vg + s * 0.5 * gap * lens(u) * (1.0 - vg.abs() / decay).max(0.0) + geo.bow(u, vg);
         nodes.push(geo.position(u, v, w, geo.margin(u, vg)) * 1e-3);
         param.push((u, vg, w));
         nodes.len() - 1
@@ -795,7 +793,10 @@ mod tests {
                     checked += 1;
                 }
             }
-            assert_eq!(checked, 2, "one upper and one lower deep margin node on the midline");
+            assert_eq!(
+                checked, 2,
+                "one upper and one lower deep margin node on the midline"
+            );
         }
     }
 
