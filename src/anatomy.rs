@@ -98,18 +98,33 @@ pub struct AnatomyParams {
     /// fibres follow the bowed rows. A curved band under tension T presses towards its centre of
     /// curvature with T·κ, so bowed rings press the lips towards the opening, which straight
     /// bands along a straight slit cannot (README, "Experiment 1: why a single ring does not
-    /// close the lips"). Default 0 (straight rows).
+    /// close the lips").
+    ///
+    /// Calibration: the default 2 mm, with `margin_teeth_gap_mm` 4, was chosen by a screen of
+    /// experiments 1–3 (README, "Experiment 1: why a single ring does not close the lips"): bow
+    /// 0–6 mm × clearance 0–4 mm at mesh level 0, the leads checked at level 1, for the number of
+    /// the paper's findings that hold. At level 1 it adds the deep rings' growing opening (T1
+    /// "deep W, H, A grow with ring") and closes the lips completely with superficial ring 1,
+    /// losing none; the bow alone closes every ring and every all-layer case (6 mm: S1 closed,
+    /// experiment 2 shut), so it is kept small. 0 gives the straight rows of the model before.
     pub oo_ring_bow_mm: f64,
     /// Clearance between the lip margin's deep surface and the teeth at rest (mm): the deep
     /// surface stands this far in front of the incisors on the slit, falling linearly to zero
     /// two OO rings away (and over the last ring width before the mouth corners), while the skin
     /// keeps its place (the margin is thinner by as much). The margin is then not backed by the
-    /// teeth and can roll back before it touches them. Default 0 (the lips rest on the teeth up
-    /// to the margin).
+    /// teeth and can roll back before it touches them: the deep rings then evert the margin and
+    /// open the mouth more the further out they lie. Default 4 (calibrated with
+    /// `oo_ring_bow_mm`, see there); 0 gives the lips of the model before, resting on the teeth
+    /// up to the margin.
     pub margin_teeth_gap_mm: f64,
     /// Thinning of the lips towards the margin (mm): the skin surface steps back by this much on
     /// the slit, falling linearly to zero two OO rings away, with the same weight as
     /// `margin_teeth_gap_mm` (the lip never gets thinner than 2 mm). Default 0 (no taper).
+    ///
+    /// Measured, not adopted: 4–6 mm make one more finding hold at level 1 (middle-layer
+    /// protrusion grows with ring) only by a 0.01 mm margin (Pu M1 0.42, M2 0.43 mm), because the
+    /// thinner margin moves the rest lip's most anterior point up the lip and every protrusion
+    /// shrinks (experiment 2 Pu/Pl RMS 0.9/3.0 → 2.4/5.1 mm).
     pub lip_margin_taper_mm: f64,
 }
 
@@ -134,8 +149,8 @@ impl Default for AnatomyParams {
             rest_opening_width_mm: 30.0,
             mandible_attachment_depth_mm: 17.0,
             oo_loop_exponent: 4.0,
-            oo_ring_bow_mm: 0.0,
-            margin_teeth_gap_mm: 0.0,
+            oo_ring_bow_mm: 2.0,
+            margin_teeth_gap_mm: 4.0,
             lip_margin_taper_mm: 0.0,
         }
     }

@@ -17,7 +17,6 @@ const KNOWN_DISAGREEMENTS: &[&str] = &[
     "T1.protrusion_grows_with_ring.D",
     "T1.protrusion_grows_with_ring.M",
     "T1.superficial_no_upper_protrusion",
-    "T1.deep_opening_grows_with_ring",
     "T1.superficial_closes",
     "T1.middle_area_peaks_at_ring3",
     "T1.lower_protrudes_more",

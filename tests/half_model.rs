@@ -10,6 +10,7 @@
 //! ([`lipjaw::simulation::lip_metrics`]), the same measure on both.
 
 use lipjaw::Vec3;
+use lipjaw::anatomy::AnatomyParams;
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::metrics::LipMetrics;
 use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs};
@@ -20,7 +21,7 @@ use std::collections::HashMap;
 /// Largest |half − full| over the run's communication points per metric (Pu, Pl, W, H, A, jaw;
 /// mm, mm²) and per node position (mm), and the full model's own largest asymmetry (a node
 /// against its mirror twin's mirror image, mm).
-fn compare(n: u32, name: &str, level: MeshLevel) -> ([f64; 6], f64, f64) {
+fn compare(n: u32, name: &str, level: MeshLevel, anatomy: AnatomyParams) -> ([f64; 6], f64, f64) {
     let case = experiment(n)
         .unwrap()
         .into_iter()
@@ -31,6 +32,7 @@ fn compare(n: u32, name: &str, level: MeshLevel) -> ([f64; 6], f64, f64) {
             scene: case.scene,
             level,
             half_model,
+            anatomy,
             ..Default::default()
         })
         .unwrap()
@@ -114,21 +116,47 @@ fn compare(n: u32, name: &str, level: MeshLevel) -> ([f64; 6], f64, f64) {
 /// the tapering opening's tips on 0.02 mm scan lines (the half doubles one side, so a
 /// 0.04 mm quantum), to 0.25 mm: a 1e-3 mm change of the gap near a corner moves a tip by
 /// several scan lines.
+/// The anatomy before the OO rings' bow and the margin's clearance from the teeth were adopted
+/// (`ooRingBow` 0, `marginTeethGap` 0), on which the tolerances above and the large-step
+/// scenario below were measured.
+fn straight_backed_lips() -> AnatomyParams {
+    AnatomyParams {
+        oo_ring_bow_mm: 0.0,
+        margin_teeth_gap_mm: 0.0,
+        ..Default::default()
+    }
+}
+
+/// On today's anatomy jaw16's full model is less symmetric: its own asymmetry is 5.6e-2 mm
+/// against 4e-3 mm with straight, backed lips (the margin's deep nodes, in front of the teeth at
+/// rest, meet the lower incisors as the jaw opens, and the contact onset amplifies round-off),
+/// and the half model's W, H and A differ from the full model's by 0.28 mm, 1.1e-3 mm and
+/// 0.11 mm² (W: tip quanta, see above). The nodes still follow within the full model's
+/// asymmetry (1.0e-3 mm); there the metric tolerances are tripled (the asymmetry grew 13-fold),
+/// and the straight, backed lips keep the tolerances above.
 #[test]
 fn the_half_model_follows_the_full_model() {
-    check(&[(2, "U3L2"), (3, "jaw16")], MeshLevel::Coarse);
+    let today = AnatomyParams::default();
+    check(&[(2, "U3L2")], MeshLevel::Coarse, today, 1.0);
+    check(&[(3, "jaw16")], MeshLevel::Coarse, today, 3.0);
+    check(
+        &[(2, "U3L2"), (3, "jaw16")],
+        MeshLevel::Coarse,
+        straight_backed_lips(),
+        1.0,
+    );
 }
 
 /// Runs [`compare`] on each case and checks the nodes against the full model's asymmetry and the
-/// metrics against the tolerances above.
-fn check(cases: &[(u32, &str)], level: MeshLevel) {
+/// metrics against the tolerances above, multiplied by `scale`.
+fn check(cases: &[(u32, &str)], level: MeshLevel, anatomy: AnatomyParams, scale: f64) {
     for &(n, name) in cases {
-        let (m, x, asymmetry) = compare(n, name, level);
+        let (m, x, asymmetry) = compare(n, name, level, anatomy);
         assert!(
             x <= asymmetry,
             "{name}: nodes differ by {x} mm, more than the full model's asymmetry {asymmetry} mm"
         );
-        let tolerance = [1e-3, 1e-3, 0.25, 1e-3, 0.05, 1e-3];
+        let tolerance = [1e-3, 1e-3, 0.25, 1e-3, 0.05, 1e-3].map(|t| t * scale);
         for ((v, tol), label) in m
             .iter()
             .zip(tolerance)
@@ -149,30 +177,36 @@ fn the_half_model_follows_the_full_model_at_the_default_level() {
     check(
         &[(2, "U3L2"), (2, "U3L3"), (3, "jaw16")],
         MeshLevel::Default,
+        AnatomyParams::default(),
+        1.0,
     );
 }
 
 /// jaw16 with 25 ms internal and communication steps at `level`, on the half or the full model,
-/// with the increase bound `increase` and, when given, the openers ramped to `openers`.
+/// with the increase bound `increase` and, when given, the openers ramped to `openers` and the
+/// anatomy `anatomy` (default: today's).
 fn jaw16_at_25_ms(
     level: MeshLevel,
     half_model: bool,
     increase: f64,
-    openers: Option<f64>,
+    openers: Option<(f64, AnatomyParams)>,
 ) -> Result<lipjaw::runner::CaseResult, lipjaw::runner::RunError> {
     let mut case = experiment(3)
         .unwrap()
         .into_iter()
         .find(|c| c.name == "jaw16")
         .unwrap();
-    if let Some(a) = openers {
+    let mut anatomy = AnatomyParams::default();
+    if let Some((a, an)) = openers {
         for (_, p) in case.jaw_muscles.iter_mut() {
             *p = Profile::paper_ramp(a);
         }
+        anatomy = an;
     }
     let mut cfg = SimulationConfig {
         level,
         half_model,
+        anatomy,
         ..Default::default()
     };
     cfg.solver.step_size = 0.025;
@@ -201,11 +235,18 @@ fn length_differences(h: &LipMetrics, f: &LipMetrics) -> [f64; 5] {
 ///
 /// The openers are held at 0.21875, jaw16's level before the jaw opening became the lower
 /// incisor's travel: the scenario needs that deeper, faster opening (24 mm of incisor travel;
-/// today's jaw16 level, 16 mm, no longer provokes the defect unchecked: |J − 1| = 0.02).
+/// today's jaw16 level, 16 mm, no longer provokes the defect unchecked: |J − 1| = 0.02), and the
+/// straight, backed lips it was found on (with today's bowed rings and margin clearance the
+/// unchecked run stays at |J − 1| = 0.027).
 #[test]
 fn the_half_model_follows_the_full_model_at_large_steps() {
     let run = |half_model, increase| {
-        jaw16_at_25_ms(MeshLevel::Coarse, half_model, increase, Some(0.21875))
+        jaw16_at_25_ms(
+            MeshLevel::Coarse,
+            half_model,
+            increase,
+            Some((0.21875, straight_backed_lips())),
+        )
     };
     let default = SimulationConfig::default().solver.max_penetration_increase;
     // Unchecked, the outcome is chaotic (round-off decides): an inflated volume change or a
