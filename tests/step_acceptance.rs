@@ -9,10 +9,11 @@ use lipjaw::scene::experiment;
 /// Multiplier passes used where the tests switch them on (the default is 0).
 const PASSES: usize = 4;
 
-/// The anatomy these step-acceptance scenarios were found on: straight OO rings, lips backed by
-/// the teeth up to the margin (`ooRingBow` 0, `marginTeethGap` 0). With today's bowed rings and
-/// margin clearance U3L2's lips no longer close 0.13 mm deep in one step unchecked (0.100 mm) and
-/// the 0→1 step input inverts an element with the multiplier passes too.
+/// The anatomy the increase-bound scenario was found on: straight OO rings, lips backed by the
+/// teeth up to the margin (`ooRingBow` 0, `marginTeethGap` 0). With today's bowed rings and
+/// margin clearance U3L2's lips close only 0.101 mm deep in one step unchecked (0.13 mm before),
+/// and the one halved step moves W by 6 mm (22.1 against 28.0 mm: the lips touch lightly towards
+/// the corners, so the opening's extent jumps), which says nothing about the bound.
 fn straight_backed_lips() -> lipjaw::anatomy::AnatomyParams {
     lipjaw::anatomy::AnatomyParams {
         oo_ring_bow_mm: 0.0,
@@ -132,7 +133,7 @@ fn a_non_positive_bound_is_refused_by_name() {
 /// Bound of the step-input scenario: 0.4 mm (the increase bound is off in it). At the default
 /// 0.5 mm, plain rejection completed the input after a round-off-level change (0.492 mm): the
 /// scenario sits on a threshold; with 0.4 mm plain rejection ends in an inverted element and the
-/// multiplier passes carry it (0.36 mm).
+/// multiplier passes carry it (0.36 mm; 0.39 mm with the bowed rings and margin clearance).
 const STEP_INPUT_BOUND: f64 = 4e-4;
 
 /// U3L2 at the coarse level with its OO sets switched from 0 to 1 within one 5 ms communication
@@ -145,7 +146,6 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
     case.duration = 0.1;
     let mut base = SimulationConfig {
         level: MeshLevel::Coarse,
-        anatomy: straight_backed_lips(),
         ..Default::default()
     };
     base.solver.contact_augmentations = contact_augmentations;
