@@ -91,6 +91,41 @@ pub struct AnatomyParams {
     /// opening, level 0); at 3 (level 1) H falls by 0.4 mm and the deep-largest order still
     /// breaks (ring 2: M 69.5 < S 70.8 mm²). Not adopted: the default stays 4.
     pub oo_loop_exponent: f64,
+    /// Frontal-plane bow of the OO rings (mm): the grid rows above the lip opening arch upwards
+    /// and those below it downwards by this much at the midline, falling as (1 − (2u/mouth
+    /// width)²)² to zero at the mouth corners; the bow is reached over the first ring (the
+    /// margin itself, and so the rest opening, stays as it is) and kept out to the rim. The
+    /// fibres follow the bowed rows. A curved band under tension T presses towards its centre of
+    /// curvature with T·κ, so bowed rings press the lips towards the opening, which straight
+    /// bands along a straight slit cannot (README, "Experiment 1: why a single ring does not
+    /// close the lips").
+    ///
+    /// Calibration: the default 2 mm, with `margin_teeth_gap_mm` 4, was chosen by a screen of
+    /// experiments 1–3 (README, "Experiment 1: why a single ring does not close the lips"): bow
+    /// 0–6 mm × clearance 0–4 mm at mesh level 0, the leads checked at level 1, for the number of
+    /// the paper's findings that hold. At level 1 it adds the deep rings' growing opening (T1
+    /// "deep W, H, A grow with ring") and closes the lips completely with superficial ring 1,
+    /// losing none; the bow alone closes every ring and every all-layer case (6 mm: S1 closed,
+    /// experiment 2 shut), so it is kept small. 0 gives the straight rows of the model before.
+    pub oo_ring_bow_mm: f64,
+    /// Clearance between the lip margin's deep surface and the teeth at rest (mm): the deep
+    /// surface stands this far in front of the incisors on the slit, falling linearly to zero
+    /// two OO rings away (and over the last ring width before the mouth corners), while the skin
+    /// keeps its place (the margin is thinner by as much). The margin is then not backed by the
+    /// teeth and can roll back before it touches them: the deep rings then evert the margin and
+    /// open the mouth more the further out they lie. Default 4 (calibrated with
+    /// `oo_ring_bow_mm`, see there); 0 gives the lips of the model before, resting on the teeth
+    /// up to the margin.
+    pub margin_teeth_gap_mm: f64,
+    /// Thinning of the lips towards the margin (mm): the skin surface steps back by this much on
+    /// the slit, falling linearly to zero two OO rings away, with the same weight as
+    /// `margin_teeth_gap_mm` (the lip never gets thinner than 2 mm). Default 0 (no taper).
+    ///
+    /// Measured, not adopted: 4–6 mm make one more finding hold at level 1 (middle-layer
+    /// protrusion grows with ring) only by a 0.01 mm margin (Pu M1 0.42, M2 0.43 mm), because the
+    /// thinner margin moves the rest lip's most anterior point up the lip and every protrusion
+    /// shrinks (experiment 2 Pu/Pl RMS 0.9/3.0 → 2.4/5.1 mm).
+    pub lip_margin_taper_mm: f64,
 }
 
 impl Default for AnatomyParams {
@@ -114,6 +149,9 @@ impl Default for AnatomyParams {
             rest_opening_width_mm: 30.0,
             mandible_attachment_depth_mm: 17.0,
             oo_loop_exponent: 4.0,
+            oo_ring_bow_mm: 2.0,
+            margin_teeth_gap_mm: 4.0,
+            lip_margin_taper_mm: 0.0,
         }
     }
 }
@@ -169,6 +207,9 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
         8.0,
         43.0,
     ),
+    ("ooRingBow", |a| a.oo_ring_bow_mm, 0.0, 10.0),
+    ("marginTeethGap", |a| a.margin_teeth_gap_mm, 0.0, 6.0),
+    ("lipMarginTaper", |a| a.lip_margin_taper_mm, 0.0, 6.0),
 ];
 
 /// Admissible range of [`AnatomyParams::oo_loop_exponent`] (dimensionless, so not in
@@ -197,6 +238,9 @@ impl AnatomyParams {
             "restOpeningWidth" => &mut self.rest_opening_width_mm,
             "mandibleAttachmentDepth" => &mut self.mandible_attachment_depth_mm,
             "ooLoopExponent" => &mut self.oo_loop_exponent,
+            "ooRingBow" => &mut self.oo_ring_bow_mm,
+            "marginTeethGap" => &mut self.margin_teeth_gap_mm,
+            "lipMarginTaper" => &mut self.lip_margin_taper_mm,
             _ => return None,
         })
     }
