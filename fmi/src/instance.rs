@@ -721,17 +721,22 @@ impl Instance {
                     Err(e) => return self.error(&format!("fmi2SetFMUstate: {e}")),
                 };
                 // Reuse the built scene when its configuration matches (no rebuild cost).
-                let mut sim = match self.sim.take() {
-                    Some(sim) if *sim.config() == config => sim,
+                let (mut sim, reused) = match self.sim.take() {
+                    Some(sim) if *sim.config() == config => (sim, true),
                     old => {
                         self.sim = old;
                         match Simulation::new(config) {
-                            Ok(sim) => sim,
+                            Ok(sim) => (sim, false),
                             Err(e) => return self.error(&format!("fmi2SetFMUstate: {e}")),
                         }
                     }
                 };
                 if let Err(e) = sim.restore_state(st) {
+                    // A refused state leaves the simulation as it was (`restore_state` checks
+                    // everything before it changes anything).
+                    if reused {
+                        self.sim = Some(sim);
+                    }
                     return self.error(&format!("fmi2SetFMUstate: {e}"));
                 }
                 Some(sim)
@@ -1024,5 +1029,20 @@ mod tests {
         bad[13] ^= 1; // inside the GUID
         assert!(i.deserialize(&bad).unwrap_err().contains("GUID"));
         assert!(i.deserialize(&bytes[..bytes.len() - 1]).is_err());
+    }
+
+    #[test]
+    fn a_refused_state_leaves_the_simulation_as_it_was() {
+        let (mut i, _) = instance();
+        i.enter_initialization_mode();
+        i.exit_initialization_mode();
+        assert_eq!(i.do_step(0.0, 0.005), Status::Ok);
+        let mut bad = i.get_fmu_state();
+        if let Some(sim) = bad.sim.as_mut() {
+            sim.values.pop(); // shorter than this model's state: refused
+        }
+        assert_eq!(i.set_fmu_state(&bad), Status::Error);
+        assert!(i.sim.is_some(), "the refused state dropped the simulation");
+        assert_eq!(i.do_step(0.005, 0.005), Status::Ok);
     }
 }
