@@ -11,7 +11,7 @@ use lipjaw::Vec3;
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::jaw::{JawParams, Mandible};
 use lipjaw::nalgebra::Point3;
-use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs};
+use lipjaw::runner::drive_case;
 use lipjaw::scene::experiment;
 use lipjaw::simulation::Simulation;
 
@@ -52,21 +52,8 @@ fn main() {
         *cfg.anatomy.field_mut(k).unwrap() = v.parse().unwrap();
     }
     let mut sim = Simulation::new(cfg.clone()).unwrap();
-    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
-    for k in 0..steps {
-        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
-        sim.advance(COMMUNICATION_STEP).unwrap();
-    }
-    let m = sim.metrics();
-    println!(
-        "{name}: Pu {:.2} Pl {:.2} W {:.2} H {:.2} A {:.1} jaw {:.2}",
-        m.upper_protrusion_mm,
-        m.lower_protrusion_mm,
-        m.opening_width_mm,
-        m.opening_height_mm,
-        m.opening_area_mm2,
-        m.jaw_opening_mm
-    );
+    drive_case(&mut sim, &case, |_, _| Ok(())).unwrap();
+    println!("{name}: {}", sim.metrics());
     let face = sim.face();
     let rest = &face.mesh.nodes;
     let x = sim.positions();

@@ -102,6 +102,24 @@ pub struct SolverSettings {
 /// maximum).
 pub const MAX_REUSE_ITERATIONS: usize = 1000;
 
+impl SolverSettings {
+    /// The first out-of-range factorisation-reuse setting, as (FMU name, reason):
+    /// `reuse_tolerance` must be in (0, 1), `reuse_iterations` at most [`MAX_REUSE_ITERATIONS`].
+    pub fn reuse_problem(&self) -> Option<(&'static str, String)> {
+        let (rt, ri) = (self.reuse_tolerance, self.reuse_iterations);
+        if !(rt > 0.0 && rt < 1.0) {
+            Some(("solver.reuseTolerance", format!("{rt} must be in (0, 1)")))
+        } else if ri > MAX_REUSE_ITERATIONS {
+            Some((
+                "solver.reuseIterations",
+                format!("{ri} must be at most {MAX_REUSE_ITERATIONS}"),
+            ))
+        } else {
+            None
+        }
+    }
+}
+
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {

@@ -356,7 +356,7 @@ fn one_case(args: &[String]) -> Result<(lipjaw::scene::Case, SimulationConfig), 
 
 /// Runs one case; optionally writes the face at rest and every 50 ms as `.vtu` for ParaView.
 fn run(args: &[String]) -> Result<(), String> {
-    use lipjaw::runner::apply_inputs;
+    use lipjaw::runner::drive_case;
     use lipjaw::simulation::Simulation;
     let (case, cfg) = one_case(args)?;
     let name = case.name.as_str();
@@ -391,24 +391,10 @@ fn run(args: &[String]) -> Result<(), String> {
         .map_err(|e| format!("{}: {e}", path.display()))
     };
     write(&sim, 0)?;
-    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
-    for k in 0..steps {
-        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
-        sim.advance(COMMUNICATION_STEP).map_err(|e| e.to_string())?;
-        if (k + 1) % 10 == 0 {
-            write(&sim, k + 1)?;
-        }
-    }
-    let m = sim.metrics();
-    println!(
-        "{name}: Pu {:.2} Pl {:.2} W {:.2} H {:.2} A {:.1} jaw {:.2}",
-        m.upper_protrusion_mm,
-        m.lower_protrusion_mm,
-        m.opening_width_mm,
-        m.opening_height_mm,
-        m.opening_area_mm2,
-        m.jaw_opening_mm
-    );
+    drive_case(&mut sim, &case, |sim, k| {
+        if k % 10 == 0 { write(sim, k) } else { Ok(()) }
+    })?;
+    println!("{name}: {}", sim.metrics());
     Ok(())
 }
 
@@ -417,7 +403,7 @@ fn run(args: &[String]) -> Result<(), String> {
 /// in the frontal projection) and the midsagittal skin profile (z, y), in mm. Same runner as the
 /// FMU, so the outlines belong to the FMU's results.
 fn outline(args: &[String]) -> Result<(), String> {
-    use lipjaw::runner::apply_inputs;
+    use lipjaw::runner::drive_case;
     use lipjaw::simulation::Simulation;
     let (case, cfg) = one_case(args)?;
     let name = case.name.as_str();
@@ -460,11 +446,7 @@ fn outline(args: &[String]) -> Result<(), String> {
         serde_json::json!({ "frontal_x_upper_lower": frontal, "profile_z_y": profile })
     };
     let rest = snapshot(&sim);
-    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
-    for k in 0..steps {
-        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
-        sim.advance(COMMUNICATION_STEP).map_err(|e| e.to_string())?;
-    }
+    drive_case(&mut sim, &case, |_, _| Ok(()))?;
     println!(
         "{}",
         serde_json::json!({ "case": name, "rest": rest, "end": snapshot(&sim) })
@@ -487,15 +469,11 @@ fn outline(args: &[String]) -> Result<(), String> {
 /// step (t = 495 ms) and including the small inertia of that step; on midline nodes that are
 /// also clamped (skull or mandible) it includes the clamp's reaction.
 fn ring_mechanics(args: &[String]) -> Result<(), String> {
-    use lipjaw::runner::apply_inputs;
+    use lipjaw::runner::drive_case;
     use lipjaw::simulation::Simulation;
     let (case, cfg) = one_case(args)?;
     let mut sim = Simulation::new(cfg).map_err(|e| e.to_string())?;
-    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
-    for k in 0..steps {
-        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
-        sim.advance(COMMUNICATION_STEP).map_err(|e| e.to_string())?;
-    }
+    drive_case(&mut sim, &case, |_, _| Ok(()))?;
     let f = sim.face();
     let x = sim.positions();
     let x0 = &f.mesh.nodes;

@@ -33,6 +33,22 @@ pub struct LipMetrics {
     pub jaw_opening_mm: f64,
 }
 
+impl std::fmt::Display for LipMetrics {
+    /// One line: `Pu … Pl … W … H … A … jaw …` (mm, mm²).
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        write!(
+            f,
+            "Pu {:.2} Pl {:.2} W {:.2} H {:.2} A {:.1} jaw {:.2}",
+            self.upper_protrusion_mm,
+            self.lower_protrusion_mm,
+            self.opening_width_mm,
+            self.opening_height_mm,
+            self.opening_area_mm2,
+            self.jaw_opening_mm
+        )
+    }
+}
+
 /// Frontal-projection opening of a surface with a hole.
 #[derive(Debug, Clone, Copy, PartialEq, Default)]
 pub struct Opening {

@@ -67,6 +67,23 @@ pub fn apply_inputs(sim: &mut Simulation, case: &Case, t: f64) {
     }
 }
 
+/// Drives `sim` through the whole of `case` in [`COMMUNICATION_STEP`]s, the inputs set at every
+/// communication point as [`run_case`] does; `after(sim, k)` runs after communication step k
+/// (1-based). Fails with the reason of the first step that could not be taken or of `after`.
+pub fn drive_case(
+    sim: &mut Simulation,
+    case: &Case,
+    mut after: impl FnMut(&Simulation, usize) -> Result<(), String>,
+) -> Result<(), String> {
+    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
+    for k in 0..steps {
+        apply_inputs(sim, case, k as f64 * COMMUNICATION_STEP);
+        sim.advance(COMMUNICATION_STEP).map_err(|e| e.to_string())?;
+        after(sim, k + 1)?;
+    }
+    Ok(())
+}
+
 /// Runs one case with the base configuration `base` (its scene is replaced by the case's).
 pub fn run_case(
     base: &SimulationConfig,

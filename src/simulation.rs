@@ -252,22 +252,8 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
     if cfg.solver.max_newton_iterations == 0 {
         return Err(config_error("solver.maxNewtonIterations", "must be ≥ 1"));
     }
-    let rt = cfg.solver.reuse_tolerance;
-    if !(rt > 0.0 && rt < 1.0) {
-        return Err(config_error(
-            "solver.reuseTolerance",
-            format!("{rt} must be in (0, 1)"),
-        ));
-    }
-    let ri = cfg.solver.reuse_iterations;
-    if ri > crate::config::MAX_REUSE_ITERATIONS {
-        return Err(config_error(
-            "solver.reuseIterations",
-            format!(
-                "{ri} must be at most {}",
-                crate::config::MAX_REUSE_ITERATIONS
-            ),
-        ));
+    if let Some((name, why)) = cfg.solver.reuse_problem() {
+        return Err(config_error(name, why));
     }
     Ok(())
 }

@@ -244,6 +244,11 @@ impl Geometry {
         let w = a.oo_ring_width_mm;
         (1.0 - vg.abs() / (2.0 * w)).max(0.0) * (1.0 - smoothstep(u.abs(), u0 - w, u0))
     }
+    /// Position of grid point (u, `vg`, w), its height moved to `v` by the rest opening and
+    /// bowed, with the margin's clearance and taper.
+    fn mapped(&self, u: f64, v: f64, vg: f64, w: f64) -> Vec3 {
+        self.position(u, v + self.bow(u, vg), w, self.margin(u, vg))
+    }
     /// Position of grid point (u, v, w) with margin weight `m` (see [`Geometry::margin`]).
     fn position(&self, u: f64, v: f64, w: f64, m: f64) -> Vec3 {
         let n = self.normal(u);
@@ -347,8 +352,8 @@ pub fn build_face_part(
                  nodes: &mut Vec<Vec3>,
                  param: &mut Vec<(f64, f64, f64)>| {
         let s = if vg != 0.0 { vg.signum() } else { sign };
-        let v = vg + s * 0.5 * gap * lens(u) * (1.0 - vg.abs() / decay).max(0.0) + geo.bow(u, vg);
-        nodes.push(geo.position(u, v, w, geo.margin(u, vg)) * 1e-3);
+        let v = vg + s * 0.5 * gap * lens(u) * (1.0 - vg.abs() / decay).max(0.0);
+        nodes.push(geo.mapped(u, v, vg, w) * 1e-3);
         param.push((u, vg, w));
         nodes.len() - 1
     };
@@ -585,7 +590,7 @@ pub fn build_face_part(
     };
     let report = MeshReport::of(&mesh, face_nodes);
     let fibre = fibre_directions(&a, &element_oo, &element_param, |u, v, w| {
-        geo.position(u, v + geo.bow(u, v), w, geo.margin(u, v))
+        geo.mapped(u, v, v, w)
     });
     let upper_incisor = Vec3::new(0.0, e, 0.0) * 1e-3;
     let mut model = FaceModel {

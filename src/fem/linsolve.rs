@@ -64,7 +64,7 @@ pub enum FactorKind {
 /// A symmetric sparse solver for one fixed pattern (lower triangle, CSC, sorted rows).
 pub struct SymmetricSolver {
     n: usize,
-    /// The permuted pattern (lower triangle, CSC, sorted rows).
+    /// The permuted pattern (the triangle `side` says, CSC, sorted rows).
     col_ptr: Vec<usize>,
     row_idx: Vec<usize>,
     /// Entry k of the caller's pattern is entry `slot[k]` of the permuted one.
@@ -79,8 +79,8 @@ pub struct SymmetricSolver {
     l_values: Vec<f64>,
     mem: MemBuffer,
     kind: Option<FactorKind>,
-    /// Scratch of the preconditioned conjugate gradients (permuted order): b, x, r, z, p, A p.
-    pcg: [Vec<f64>; 6],
+    /// Scratch of the preconditioned conjugate gradients (permuted order): x, r, z, p, A p.
+    pcg: [Vec<f64>; 5],
     /// The last reuse needed many iterations: factorise at the next solve.
     refactor_next: bool,
 }
@@ -303,32 +303,31 @@ impl SymmetricSolver {
         }
     }
 
-    /// z = M⁻¹ r with the stored Cholesky factor (permuted order, in place).
-    fn precondition(&mut self, z: &mut [f64]) {
-        let n = self.n;
-        let mat = MatMut::from_column_major_slice_mut(z, n, 1);
+    /// Solves with the stored factorisation (of this `kind`) in the permuted order, in place.
+    fn solve_permuted(&mut self, kind: FactorKind, z: &mut [f64]) {
+        let mat = MatMut::from_column_major_slice_mut(z, self.n, 1);
         let stack = MemStack::new(&mut self.mem);
-        LltRef::new(&self.symbolic, &self.l_values).solve_in_place_with_conj(
-            Conj::No,
-            mat,
-            Par::Seq,
-            stack,
-        );
+        match kind {
+            FactorKind::Llt => LltRef::new(&self.symbolic, &self.l_values)
+                .solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack),
+            FactorKind::Ldlt => LdltRef::new(&self.symbolic, &self.l_values)
+                .solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack),
+        }
     }
 
     /// Preconditioned conjugate gradients on the gathered matrix; on convergence writes the
     /// solution into `rhs` and returns the iteration count.
     fn pcg(&mut self, rhs: &mut [f64], reuse: Reuse) -> Option<usize> {
-        let [mut b, mut x, mut r, mut z, mut p, mut ap] = std::mem::take(&mut self.pcg);
-        for (bi, &old) in b.iter_mut().zip(&self.fwd) {
-            *bi = rhs[old];
+        let [mut x, mut r, mut z, mut p, mut ap] = std::mem::take(&mut self.pcg);
+        // x₀ = 0, r₀ = b: the first iterate is the energy-optimal multiple of the old
+        // factorisation's solution M⁻¹ b, and every iteration counted costs one product and one
+        // preconditioning.
+        for (ri, &old) in r.iter_mut().zip(&self.fwd) {
+            *ri = rhs[old];
         }
-        // x₀ = 0: the first iterate is the energy-optimal multiple of the old factorisation's
-        // solution M⁻¹ b, and every iteration counted costs one product and one preconditioning.
         x.iter_mut().for_each(|v| *v = 0.0);
-        r.copy_from_slice(&b);
         z.copy_from_slice(&r);
-        self.precondition(&mut z);
+        self.solve_permuted(FactorKind::Llt, &mut z);
         let mut rz: f64 = r.iter().zip(&z).map(|(u, v)| u * v).sum();
         let norm_b = rz.sqrt();
         let mut result = None;
@@ -349,7 +348,7 @@ impl SymmetricSolver {
                     r[i] -= alpha * ap[i];
                 }
                 z.copy_from_slice(&r);
-                self.precondition(&mut z);
+                self.solve_permuted(FactorKind::Llt, &mut z);
                 let rz_new: f64 = r.iter().zip(&z).map(|(u, v)| u * v).sum();
                 if !rz_new.is_finite() {
                     break;
@@ -378,7 +377,7 @@ impl SymmetricSolver {
                 result = None;
             }
         }
-        self.pcg = [b, x, r, z, p, ap];
+        self.pcg = [x, r, z, p, ap];
         result
     }
 
@@ -387,21 +386,15 @@ impl SymmetricSolver {
         let kind = self
             .kind
             .ok_or(LinearSolveError::Singular { pivot: None })?;
-        let n = self.n;
-        for (p, &old) in self.permuted_rhs.iter_mut().zip(&self.fwd) {
+        let mut z = std::mem::take(&mut self.permuted_rhs);
+        for (p, &old) in z.iter_mut().zip(&self.fwd) {
             *p = rhs[old];
         }
-        let mat = MatMut::from_column_major_slice_mut(&mut self.permuted_rhs, n, 1);
-        let stack = MemStack::new(&mut self.mem);
-        match kind {
-            FactorKind::Llt => LltRef::new(&self.symbolic, &self.l_values)
-                .solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack),
-            FactorKind::Ldlt => LdltRef::new(&self.symbolic, &self.l_values)
-                .solve_in_place_with_conj(Conj::No, mat, Par::Seq, stack),
-        }
-        for (&p, &old) in self.permuted_rhs.iter().zip(&self.fwd) {
+        self.solve_permuted(kind, &mut z);
+        for (&p, &old) in z.iter().zip(&self.fwd) {
             rhs[old] = p;
         }
+        self.permuted_rhs = z;
         if rhs.iter().all(|v| v.is_finite()) {
             Ok(())
         } else {

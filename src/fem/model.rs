@@ -19,7 +19,6 @@
 use super::error::{ModelError, StepError};
 use super::hex8::{self, ElementError, ElementGeometry, ElementOutput};
 use super::linsolve::{Reuse, SymmetricSolver};
-use crate::config::MAX_REUSE_ITERATIONS;
 use crate::config::{MassKind, SolverSettings};
 use crate::fem::contributor::{ForceContributor, GradientSink};
 use crate::material::{FibreState, MuscleMaterial, TissueMaterial};
@@ -375,15 +374,13 @@ impl Model {
                 settings.tolerance,
                 settings.tolerance > 0.0,
             ),
-            (
-                "settings.reuse_tolerance",
-                settings.reuse_tolerance,
-                reuse_settings_ok(&settings),
-            ),
         ] {
             if !(v.is_finite() && ok) {
                 return Err(param(name, format!("value {v} out of range")));
             }
+        }
+        if let Some((name, why)) = settings.reuse_problem() {
+            return Err(param(name, why));
         }
         if !(settings.max_penetration > 0.0) {
             let v = settings.max_penetration;
@@ -834,13 +831,9 @@ impl Model {
                 what: "settings: step_size, tolerance and max_penetration must be positive".into(),
             });
         }
-        if !reuse_settings_ok(&s) {
+        if let Some((name, why)) = s.reuse_problem() {
             return Err(StepError::Input {
-                what: format!(
-                    "settings: reuse_tolerance must be in (0, 1) and reuse_iterations at most \
-                     {MAX_REUSE_ITERATIONS} (got {} and {})",
-                    s.reuse_tolerance, s.reuse_iterations
-                ),
+                what: format!("settings: {name} {why}"),
             });
         }
         let mass = self.settings.mass;
@@ -1654,10 +1647,4 @@ impl GradientSink for Sink<'_> {
             self.dropped += 1;
         }
     }
-}
-
-/// The factorisation-reuse settings are usable: tolerance in (0, 1), at most
-/// [`MAX_REUSE_ITERATIONS`] iterations.
-fn reuse_settings_ok(s: &SolverSettings) -> bool {
-    s.reuse_tolerance > 0.0 && s.reuse_tolerance < 1.0 && s.reuse_iterations <= MAX_REUSE_ITERATIONS
 }
