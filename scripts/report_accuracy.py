@@ -66,18 +66,23 @@ class Combo:
     #: Factorisation reuse (``solver.reuseIterations`` = REUSE_ITERATIONS at this
     #: ``solver.reuseTolerance``); 0: off, the default.
     reuse_tol: float = 0.0
+    #: Contact augmentations (``solver.contactAugmentations``): Uzawa passes of a linearly
+    #: implicit step that ends beyond a contact bound before it is rejected and halved; 0, the
+    #: default, rejects at once.
+    aug: int = 0
 
     @property
     def label(self) -> str:
         s = f"L{self.level} {self.step_ms:g}ms "
         s += "LI" if self.mode == "LI" else f"N{self.tol:.0e}"
-        return s + (f" R{self.reuse_tol:.0e}" if self.reuse_tol else "")
+        s += f" R{self.reuse_tol:.0e}" if self.reuse_tol else ""
+        return s + (f" A{self.aug}" if self.aug else "")
 
     def fineness(self) -> tuple:
         """Sort key: larger is finer (level, then smaller step, then Newton, then tighter tol,
         then direct solves before reused factorisations)."""
         return (self.level, -self.step_ms, self.mode == "N", -self.tol if self.mode == "N" else 0.0,
-                self.reuse_tol == 0.0, -self.reuse_tol)
+                self.reuse_tol == 0.0, -self.reuse_tol, -self.aug)
 
     def start_values(self) -> dict:
         return {
@@ -86,11 +91,12 @@ class Combo:
             "solver.tolerance": self.tol,
             "solver.reuseIterations": REUSE_ITERATIONS if self.reuse_tol else 0,
             "solver.reuseTolerance": self.reuse_tol or 1e-8,
+            "solver.contactAugmentations": self.aug,
         }
 
     def is_default(self) -> bool:
-        return ((self.level, self.step_ms, self.mode, self.reuse_tol)
-                == (DEFAULT["level"], DEFAULT["step_ms"], DEFAULT["mode"], 0.0))
+        return ((self.level, self.step_ms, self.mode, self.reuse_tol, self.aug)
+                == (DEFAULT["level"], DEFAULT["step_ms"], DEFAULT["mode"], 0.0, 0))
 
 
 STEPS = (1.0, 2.5, 5.0, 10.0, 25.0, 50.0)
@@ -119,6 +125,12 @@ def full_grid() -> tuple[list[Combo], Combo, list[Combo]]:
     for lev in (1, 2):
         for rt in (1e-6, 1e-8):
             c.add(Combo(lev, 5.0, "LI", 1e-6, rt))
+    # Large steps with one contact augmentation (a new lip-lip contact point penetrates a
+    # linearly implicit step freely; one Uzawa pass instead of halving), levels 0-2.
+    for lev in (0, 1):
+        for s in (10.0, 20.0, 25.0):
+            c.add(Combo(lev, s, "LI", 1e-6, aug=1))
+    c.add(Combo(2, 20.0, "LI", 1e-6, aug=1))
     ref = Combo(3, 2.5, "LI", 1e-6)
     neighbours = [Combo(2, 2.5, "LI", 1e-6), Combo(3, 5.0, "LI", 1e-6)]
     c.update([ref, *neighbours])
@@ -129,6 +141,7 @@ def quick_grid() -> tuple[list[Combo], Combo, list[Combo]]:
     """A few-minute subset on levels 0-1: the reference is level 1, 2.5 ms, Newton 1e-8."""
     c = [Combo(0, s, "LI", 1e-6) for s in (5.0, 10.0, 25.0, 50.0)]
     c += [Combo(0, 5.0, "N", 1e-6), Combo(1, 5.0, "LI", 1e-6), Combo(1, 25.0, "LI", 1e-6)]
+    c += [Combo(lev, 20.0, "LI", 1e-6, aug=1) for lev in (0, 1)]
     ref = Combo(1, 2.5, "N", 1e-8)
     neighbours = [Combo(0, 2.5, "N", 1e-8), Combo(1, 5.0, "N", 1e-8)]
     return sorted(set(c + [ref, *neighbours]), key=Combo.fineness), ref, neighbours
@@ -304,7 +317,7 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> i
             # The intended neighbours refine the intended reference; against a fallback reference
             # use the two finest runs that differ from it in one factor (level, step or solver).
             def one_off(c):
-                return sum([c.level != ref.level, c.step_ms != ref.step_ms,
+                return sum([c.level != ref.level, c.step_ms != ref.step_ms, c.aug != ref.aug,
                             (c.mode, c.tol if c.mode == "N" else 0) != (ref.mode, ref.tol if ref.mode == "N" else 0)]) == 1
             near = sorted((c for c in ok if c != ref and one_off(c)), key=Combo.fineness)[-2:]
         for n in near:
@@ -324,7 +337,8 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> i
                 d["error"] = "fmi2Discard (a step was rejected; fmpy then called fmi2SetReal in stepFailed)"
             row = {"case": case, "level": c.level, "step_ms": c.step_ms, "mode": c.mode,
                    "tolerance": c.tol if c.mode == "N" else "",
-                   "reuse_tolerance": c.reuse_tol or "", "label": c.label,
+                   "reuse_tolerance": c.reuse_tol or "", "contact_augmentations": c.aug,
+                   "label": c.label,
                    "status": "ok" if d.get("ok") else d.get("error", "failed"),
                    "wall_s": d.get("wall_s", math.nan), "process_s": d.get("process_s", math.nan),
                    "peak_rss_mb": d.get("peak_rss_mb", math.nan),

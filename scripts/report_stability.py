@@ -94,6 +94,16 @@ def cases(fmu_vars: dict) -> dict[str, dict]:
     C["jaw16 step=25ms"] = {"params": {"solver.stepSize": 0.025, "scene.jaw": True},
                             "inputs": {**{s: _ramp(0.5) for s in U3L2}, **{m: _ramp(JAW16) for m in lx.JAW_OPENERS}},
                             "plan": [(0.025, 20)], "note": "experiment 3 jaw16, 20 steps of 25 ms"}
+    # The closed-loop setting of the accuracy report: 20 ms steps with one contact augmentation.
+    C["U3L2 step=20ms aug=1"] = {"params": {"solver.stepSize": 0.02, "solver.contactAugmentations": 1},
+                                 "inputs": {s: _ramp(0.5) for s in U3L2}, "plan": [(0.02, 25)],
+                                 "note": "paper ramp, 25 steps of 20 ms, one multiplier pass"}
+    C["jaw16 step=20ms aug=1"] = {"params": {"solver.stepSize": 0.02, "solver.contactAugmentations": 1,
+                                             "scene.jaw": True},
+                                  "inputs": {**{s: _ramp(0.5) for s in U3L2},
+                                             **{m: _ramp(JAW16) for m in lx.JAW_OPENERS}},
+                                  "plan": [(0.02, 25)],
+                                  "note": "experiment 3 jaw16, 25 steps of 20 ms, one multiplier pass"}
     anat = sorted(n for n in fmu_vars if n.startswith("anatomy."))
     C["anatomy=default (short ramp)"] = {**short, "params": {},
                                          "note": "control for the anatomy cases: U3L2 0 -> 0.5 over 100 ms, held to 200 ms"}

@@ -13,6 +13,7 @@ const USAGE: &str = "usage:
                    [--force-length] [--passive-unscaled] [--half-model|--full-model]
                    [--comm-ms X] [--max-penetration-mm X] [--max-penetration-increase-mm X]
                    [--max-volume-change X] [--reuse-iterations N] [--reuse-tolerance X]
+                   [--contact-augmentations N]
                    [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
@@ -135,6 +136,11 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
         cfg.solver.reuse_tolerance = s
             .parse::<f64>()
             .map_err(|e| format!("--reuse-tolerance: {e}"))?;
+    }
+    if let Some(s) = flag(args, "--contact-augmentations") {
+        cfg.solver.contact_augmentations = s
+            .parse::<usize>()
+            .map_err(|e| format!("--contact-augmentations: {e}"))?;
     }
     if let Some(s) = flag(args, "--tolerance") {
         cfg.solver.tolerance = s.parse::<f64>().map_err(|e| format!("--tolerance: {e}"))?;

@@ -212,3 +212,75 @@ fn no_accepted_state_changes_an_element_volume_beyond_the_bound() {
         Err(e) => assert!(e.contains("solver.maxVolumeChange"), "{e}"),
     }
 }
+
+/// Large steps for closed-loop use (issue 7, speed): with 20 ms steps a linearly implicit step
+/// does not see a lip–lip contact point that is open at its start, so the point closes 0.1–0.27 mm
+/// deep within the step and plain rejection halves nearly every step (more solves than at 5 ms).
+/// One multiplier pass carries such a step instead, and the multipliers it leaves carry the next
+/// ones: the coarse level then runs 500 ms in about 25 solves, close to the 5 ms run (the accuracy
+/// report, `scripts/report-accuracy`, measures it against the reference).
+#[test]
+fn one_contact_augmentation_lets_the_coarse_level_take_20_ms_steps() {
+    let u3l2 = u3l2();
+    let jaw16 = experiment(3)
+        .unwrap()
+        .into_iter()
+        .find(|c| c.name == "jaw16")
+        .unwrap();
+    for case in [&u3l2, &jaw16] {
+        let mut cfg = SimulationConfig {
+            level: MeshLevel::Coarse,
+            ..Default::default()
+        };
+        let fine = run_case(&cfg, case, 0.005).unwrap();
+        cfg.solver.step_size = 0.02;
+        let plain = run_case(&cfg, case, 0.02).map_err(|e| e.to_string());
+        cfg.solver.contact_augmentations = 1;
+        let aug = run_case(&cfg, case, 0.02).unwrap();
+        eprintln!(
+            "{}: 5 ms {} solves; 20 ms plain {:?}; 20 ms with one pass {} solves, {} sub-steps, \
+             {:.3} mm deep\n  5 ms: {}\n  20 ms: {}",
+            case.name,
+            fine.newton_iterations,
+            plain.as_ref().map(|r| (r.newton_iterations, r.substeps)),
+            aug.newton_iterations,
+            aug.substeps,
+            aug.max_penetration_mm,
+            fine.metrics,
+            aug.metrics
+        );
+        if case.name == "U3L2" {
+            let plain = plain.expect("plain rejection completes U3L2, by halving");
+            assert!(
+                plain.substeps >= 10,
+                "the scenario no longer provokes halving ({} sub-steps)",
+                plain.substeps
+            );
+            assert!(aug.newton_iterations * 2 < plain.newton_iterations);
+        }
+        // 25 steps of 20 ms, a few passes and halvings on top.
+        assert!(
+            aug.newton_iterations <= 45,
+            "{} solves",
+            aug.newton_iterations
+        );
+        assert!(aug.newton_iterations * 2 < fine.newton_iterations);
+        assert!(aug.max_penetration_mm <= 0.1, "{}", aug.max_penetration_mm);
+        assert!(aug.max_volume_change < 0.05, "{}", aug.max_volume_change);
+        let (x, y) = (&aug.metrics, &fine.metrics);
+        for (what, p, q, tol) in [
+            ("Pu", x.upper_protrusion_mm, y.upper_protrusion_mm, 0.2),
+            ("Pl", x.lower_protrusion_mm, y.lower_protrusion_mm, 0.2),
+            ("H", x.opening_height_mm, y.opening_height_mm, 0.2),
+            ("W", x.opening_width_mm, y.opening_width_mm, 1.0),
+            ("A", x.opening_area_mm2, y.opening_area_mm2, 2.5),
+            ("jaw", x.jaw_opening_mm, y.jaw_opening_mm, 0.2),
+        ] {
+            assert!(
+                (p - q).abs() < tol,
+                "{}: {what} {p} at 20 ms vs {q}",
+                case.name
+            );
+        }
+    }
+}

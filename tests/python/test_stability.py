@@ -206,3 +206,26 @@ def test_half_model_follows_full_model_at_25_ms_steps(fmu):
     for k in ("Pu", "Pl", "W", "H", "jaw_opening"):
         assert abs(h[k] - f[k]) < 0.3, (k, h[k], f[k])
     assert abs(h["A"] - f["A"]) < 8.0, (h["A"], f["A"])
+
+
+@pytest.mark.parametrize("scene", ["U3L2", "jaw16"])
+def test_20_ms_steps_with_one_contact_augmentation(fmu, scene):
+    """The closed-loop setting (solver.stepSize = communication step = 20 ms,
+    solver.contactAugmentations = 1) at the coarse level completes in about one solve per step
+    and stays near the 5 ms run: without the pass a lip-lip contact point that opens a step
+    closes 0.1-0.27 mm deep in it and U3L2 halves nearly every step (tests/step_acceptance.rs)."""
+    base = dict(rs.cases(fmu.vars)[f"{scene} step=20ms aug=1"])
+    fast = rs.child({"fmu_dir": str(fmu.dir), "level": 0, "case": base})
+    assert fast["outcome"] == "OK", f"{fast['outcome']}: {fast['detail']}"
+    assert fast["internal_steps"] >= 25 and fast["newton_iterations"] <= 45, fast
+    assert fast["max_penetration_mm"] <= 0.1 and fast["max_volume_change"] < 0.05, fast
+    params = {k: v for k, v in base["params"].items() if not k.startswith("solver.")}
+    fine = rs.child({"fmu_dir": str(fmu.dir), "level": 0,
+                     "case": dict(base, params=params, plan=[(0.005, 100)])})
+    assert fine["outcome"] == "OK", f"{fine['outcome']}: {fine['detail']}"
+    assert fine["newton_iterations"] > 2 * fast["newton_iterations"], (fine, fast)
+    a, b = fast["final"], fine["final"]
+    for k, tol in (("Pu", 0.2), ("Pl", 0.2), ("H", 0.2), ("W", 1.0), ("A", 2.5)):
+        assert abs(a[k] - b[k]) < tol, (k, a[k], b[k])
+    if "jaw_opening" in b:
+        assert abs(a["jaw_opening"] - b["jaw_opening"]) < 0.2
