@@ -58,6 +58,15 @@ pub struct AnatomyParams {
     /// areas get worse (A RMS 28 → 48 mm²: the superficial rings no longer close the lips). 25 mm
     /// fits experiments 1–2 better (W RMS 14 / 2.7 mm) but left 0.19 mm of penetration at 500 ms in
     /// experiment 3's jaw16, over the test's 0.1 mm.
+    ///
+    /// Re-measured in session 5 on the adopted anatomy (bowed rings, margin clearance; level 1,
+    /// `lipjaw reproduce --experiment 1|2|3 --level 1 --anatomy restOpeningWidth=W`): 25 mm keeps
+    /// the same findings and the jaw calibration (9.75 / 15.97 / 21.15 mm), penetration is no
+    /// longer a problem (jaw16 0.015 mm), and the RMS errors fall (experiment 1 Pl / W / A
+    /// 1.74 / 16.7 / 34.9 → 1.54 / 14.3 / 27.9; experiment 2 Pl / W 2.53 / 9.0 → 2.10 / 5.7;
+    /// experiment 1 H 1.06 → 1.16), but superficial ring 1 no longer closes the lips (S1: A 0 →
+    /// 15.6 mm², W 23.8 mm) and the deep layer's growing width rests on a 0.16 mm step; 22 and
+    /// 20 mm lose "deep W, H, A grow with ring" (W RMS 12.3 / 10.0 mm). So 30 mm stays.
     pub rest_opening_width_mm: f64,
     /// Depth below the lip opening from which the deep surface of the lower face is attached to
     /// the mandible (the chin); above it the lower lip and the mentalis region are loose tissue
