@@ -12,7 +12,8 @@
 //!    remainder: Newton bookkeeping, state copies, checks) as means per step.
 //! 2. The whole experiment-2 `U3L2` run (500 ms, paper ramp) through
 //!    [`lipjaw::runner::run_case`] at level 0 (goal: under 0.5 s, faster than real time) and
-//!    level 1, the default (goal: at most 2 s): median of 3.
+//!    level 1, the default (goal: at most 2 s): median of 3; at 5 ms steps (the paper's) and with
+//!    the closed-loop setting (20 ms steps and communication steps, one contact augmentation).
 //! 3. Growth: least squares of ln(cost per step) against ln(DOFs) over the levels, cost ∝ DOFs^p.
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
@@ -182,15 +183,24 @@ fn main() {
     // Whole runs: experiment 2, U3L2, 500 ms, at the coarsest and the default level.
     let case = u3l2();
     let reps = if quick { 1 } else { 3 };
-    for (level, goal) in [(MeshLevel::Coarse, 0.5), (MeshLevel::Default, 2.0)] {
-        let cfg = SimulationConfig {
+    // The paper's 5 ms steps, and the closed-loop setting of the accuracy report (20 ms steps and
+    // communication steps with one contact augmentation).
+    for (level, goal, step, augmentations) in [
+        (MeshLevel::Coarse, 0.5, COMMUNICATION_STEP, 0),
+        (MeshLevel::Default, 2.0, COMMUNICATION_STEP, 0),
+        (MeshLevel::Coarse, 0.5, 0.02, 1),
+        (MeshLevel::Default, 0.5, 0.02, 1),
+    ] {
+        let mut cfg = SimulationConfig {
             level,
             ..SimulationConfig::default()
         };
+        cfg.solver.step_size = step;
+        cfg.solver.contact_augmentations = augmentations;
         let mut walls: Vec<f64> = (0..reps)
             .map(|_| {
                 let t = Instant::now();
-                let r = run_case(&cfg, &case, COMMUNICATION_STEP).expect("U3L2 run");
+                let r = run_case(&cfg, &case, step).expect("U3L2 run");
                 std::hint::black_box(r.metrics);
                 t.elapsed().as_secs_f64()
             })
@@ -198,9 +208,11 @@ fn main() {
         let all = walls.clone();
         let m = median(&mut walls);
         println!(
-            "\nwhole run, experiment 2 U3L2, level {}, 500 ms: median of {reps} = {m:.2} s \
-             (runs {all:.2?} s); {:.2}× real time; goal < {goal} s",
+            "\nwhole run, experiment 2 U3L2, level {}, 500 ms, {} ms steps, {augmentations} contact \
+             augmentation(s): median of {reps} = {m:.2} s (runs {all:.2?} s); {:.2}× real time; \
+             goal < {goal} s",
             level as usize,
+            step * 1e3,
             m / case.duration
         );
     }
