@@ -126,6 +126,70 @@ pub struct AnatomyParams {
     /// thinner margin moves the rest lip's most anterior point up the lip and every protrusion
     /// shrinks (experiment 2 Pu/Pl RMS 0.9/3.0 → 2.4/5.1 mm).
     pub lip_margin_taper_mm: f64,
+    /// Recession of the upper incisors' labial face and of the maxilla above them at the nose
+    /// base (mm): real upper incisors are proclined and the alveolar process recedes towards the
+    /// A point, so the surface the upper lip rests on slopes backwards as it rises instead of
+    /// being a vertical cylinder. The teeth surface ([`crate::contact::TeethProfile`]) and the
+    /// deep surface of the face above the upper incisal edge step back by this much at v =
+    /// `upper_lip_height_mm`, linearly in height from the edge (a C¹ ramp over the first 3 mm
+    /// above it) and on beyond; the lower incisors and the jaw's incisor points are unchanged.
+    /// The skin is set back by `upper_lip_setback_mm` independently (equal values tilt the upper
+    /// lip without changing its thickness). Default 2 (with `upper_lip_setback_mm` 2: the whole
+    /// upper lip leans forward by about 7°, keeping its 11 mm thickness); 0 gives the vertical
+    /// labial face of the model before.
+    ///
+    /// Calibration: see `upper_lip_setback_mm`; on its own (with the skin set back 2 mm) 2–4 mm
+    /// changed no finding and kept the teeth contact within 0.1 mm (level 0), 3 mm lowered the
+    /// jaw openings by 0.3 mm (9.5/15.6/20.9 mm at level 1), 2 mm by 0.1 mm.
+    pub upper_alveolar_setback_mm: f64,
+    /// Recession of the upper lip's skin at the nose base behind the vermilion (mm): in profile
+    /// the upper lip leans forward, its most anterior point (labrale superius) lies in front of
+    /// the subnasale (by 3.3–3.7 ± 1.2–1.7 mm to a true vertical through subnasale in Arnett's
+    /// soft-tissue cephalometric norms). The skin above the upper incisal edge steps back by
+    /// this much at v = `upper_lip_height_mm`, with the ramp of `upper_alveolar_setback_mm`;
+    /// the lip stays at least 2 mm thick. Without it the upper lip's skin is a vertical
+    /// surface 17 mm tall and its "most anterior point" is wherever the lip bulges most: in
+    /// experiment 1 the upper-lip protrusion of rings 1–2 was a 0.2–0.6 mm bulge 12–16 mm above
+    /// the margin while the margin itself rolled back by up to 1.3 mm (deep ring 1), so the
+    /// protrusion did not grow with ring. With the lip leaning forward the protrusion is that of
+    /// the vermilion, as in a profile photograph or the reference's lip-point measure.
+    ///
+    /// Calibration: the default 2 mm (with `upper_alveolar_setback_mm` 2; the lower end of the
+    /// norm) was chosen by a screen of experiments 1–3 (README, "Experiment 1: the upper lip's
+    /// profile"): skin setback 0–4 mm × alveolar setback 0–6 mm at mesh level 0, the leads
+    /// checked at level 1. At level 1 it adds "protrusion grows with ring" in the deep and the
+    /// middle layer (Pu D −0.67/−0.28/1.64/2.21 mm: ring 1 rolls the vermilion back, ring 2
+    /// still pulls the whole lip back a little), loses none, experiment 3 keeps 4/4 and its jaw
+    /// calibration; the same seven findings hold at level 1 for 1.75–2.5 mm (with 2 mm alveolar
+    /// setback) and for 1–3 mm of alveolar setback (with 2 mm). At level 0 1–1.5 mm is too
+    /// little (the ring-2 lip point still ties with ring 1); from 3 mm on (the norm's mean is
+    /// 3.5) upper 3 + lower 2 opens past the rounding range (A 30–37 mm²). The deep and middle
+    /// rings 1–2 move the vermilion back (Pu −0.67 to −0.06 mm) where the paper's protrude it.
+    pub upper_lip_setback_mm: f64,
+    /// Recession of the lower lip's skin at the chin groove behind the lower vermilion (mm):
+    /// the labiomental fold lies behind the lower lip's most anterior point. The skin below the
+    /// slit steps back by this much at v = −`lower_lip_height_mm` (a C¹ ramp from the slit, full
+    /// slope from 3 mm below it). Default 0 (a vertical lower lip, the model before).
+    ///
+    /// Measured, not adopted (level 0, with the upper lip set back 2 mm): 1–2 mm raise the
+    /// lower-lip protrusion of rings 2–4 (experiment 2 Pl RMS 2.6 → 2.3 mm) but ring 1 then
+    /// rolls the lower vermilion back (Pl M1/S1 −0.3 to −1.1 mm) and upper 3 + lower 2 leaves
+    /// the rounding range at 2 mm (A 31.7 mm²).
+    pub lower_lip_setback_mm: f64,
+    /// Height of the margin region (mm of grid height from the slit) over which
+    /// `margin_teeth_gap_mm` and `lip_margin_taper_mm` fall linearly to zero. Default 8 (two
+    /// rings of the default 4 mm width, the model before; until this parameter the extent was
+    /// always two ring widths).
+    ///
+    /// Measured, not adopted: at 4 mm (the clearance under ring 1 only) the deep ring 2 no
+    /// longer slides back into the clearance and protrudes the upper lip (level 0: Pu D2 −0.07
+    /// → +0.13 mm; with the lips set back 2 mm and `oo_ring_bow_mm` 2.5, D 0.38/0.52/1.96/2.50
+    /// mm at level 1, exp. 1 Pu/Pl RMS 0.89/1.50 mm), but the superficial ring 1 then no
+    /// longer closes the lips (A 18–28 mm²), the single-ring widths grow (W RMS 17 → 20 mm),
+    /// upper 3 + lower 2 leaves the rounding range (31.4 mm²), and with the lips set back
+    /// 1.5 mm instead the findings hang on margins of 0.03 mm (Pu D1 0.46 against D2 0.49) and
+    /// 0.6 mm² (upper 3 + lower 2 at 29.4 mm²).
+    pub margin_gap_extent_mm: f64,
 }
 
 impl Default for AnatomyParams {
@@ -152,6 +216,10 @@ impl Default for AnatomyParams {
             oo_ring_bow_mm: 2.0,
             margin_teeth_gap_mm: 4.0,
             lip_margin_taper_mm: 0.0,
+            upper_alveolar_setback_mm: 2.0,
+            upper_lip_setback_mm: 2.0,
+            lower_lip_setback_mm: 0.0,
+            margin_gap_extent_mm: 8.0,
         }
     }
 }
@@ -210,6 +278,15 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
     ("ooRingBow", |a| a.oo_ring_bow_mm, 0.0, 10.0),
     ("marginTeethGap", |a| a.margin_teeth_gap_mm, 0.0, 6.0),
     ("lipMarginTaper", |a| a.lip_margin_taper_mm, 0.0, 6.0),
+    (
+        "upperAlveolarSetback",
+        |a| a.upper_alveolar_setback_mm,
+        0.0,
+        10.0,
+    ),
+    ("upperLipSetback", |a| a.upper_lip_setback_mm, 0.0, 8.0),
+    ("lowerLipSetback", |a| a.lower_lip_setback_mm, 0.0, 8.0),
+    ("marginGapExtent", |a| a.margin_gap_extent_mm, 2.0, 16.0),
 ];
 
 /// Admissible range of [`AnatomyParams::oo_loop_exponent`] (dimensionless, so not in
@@ -241,6 +318,10 @@ impl AnatomyParams {
             "ooRingBow" => &mut self.oo_ring_bow_mm,
             "marginTeethGap" => &mut self.margin_teeth_gap_mm,
             "lipMarginTaper" => &mut self.lip_margin_taper_mm,
+            "upperAlveolarSetback" => &mut self.upper_alveolar_setback_mm,
+            "upperLipSetback" => &mut self.upper_lip_setback_mm,
+            "lowerLipSetback" => &mut self.lower_lip_setback_mm,
+            "marginGapExtent" => &mut self.margin_gap_extent_mm,
             _ => return None,
         })
     }

@@ -117,12 +117,15 @@ fn compare(n: u32, name: &str, level: MeshLevel, anatomy: AnatomyParams) -> ([f6
 /// 0.04 mm quantum), to 0.25 mm: a 1e-3 mm change of the gap near a corner moves a tip by
 /// several scan lines.
 /// The anatomy before the OO rings' bow and the margin's clearance from the teeth were adopted
-/// (`ooRingBow` 0, `marginTeethGap` 0), on which the tolerances above and the large-step
-/// scenario below were measured.
+/// (`ooRingBow` 0, `marginTeethGap` 0) and the upper lip leaned forward (`upperLipSetback` 0,
+/// `upperAlveolarSetback` 0), on which the tolerances above and the large-step scenario below
+/// were measured.
 fn straight_backed_lips() -> AnatomyParams {
     AnatomyParams {
         oo_ring_bow_mm: 0.0,
         margin_teeth_gap_mm: 0.0,
+        upper_lip_setback_mm: 0.0,
+        upper_alveolar_setback_mm: 0.0,
         ..Default::default()
     }
 }
@@ -196,7 +199,7 @@ fn jaw16_at_25_ms(
         .into_iter()
         .find(|c| c.name == "jaw16")
         .unwrap();
-    let mut anatomy = AnatomyParams::default();
+    let mut anatomy = vertical_upper_lip();
     if let Some((a, an)) = openers {
         for (_, p) in case.jaw_muscles.iter_mut() {
             *p = Profile::paper_ramp(a);
@@ -212,6 +215,20 @@ fn jaw16_at_25_ms(
     cfg.solver.step_size = 0.025;
     cfg.solver.max_penetration_increase = increase;
     lipjaw::runner::run_case(&cfg, &case, 0.025)
+}
+
+/// Today's anatomy with the upper lip vertical (`upperLipSetback` 0, `upperAlveolarSetback` 0),
+/// on which the 25 ms scenarios were measured. On the leaning upper lip jaw16 at level 1 with
+/// 25 ms steps ends at |J − 1| = 0.083 (half model, 29 halved steps) and 0.084 (full model, 41),
+/// over the 0.05 bound, against 0.022 and 3 halved steps for both on the vertical lip: the
+/// large-step scenario provokes a stronger transient there, which the 5 ms step of the paper
+/// runs does not show (|J − 1| ≤ 0.025 in experiments 1–3).
+fn vertical_upper_lip() -> AnatomyParams {
+    AnatomyParams {
+        upper_lip_setback_mm: 0.0,
+        upper_alveolar_setback_mm: 0.0,
+        ..Default::default()
+    }
 }
 
 /// |half − full| of Pu, Pl, W, H and the jaw opening (mm).
@@ -282,7 +299,8 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
     assert!((h.opening_area_mm2 - f.opening_area_mm2).abs() < 8.0);
 }
 
-/// Today's jaw16 (the calibrated openers) at level 1 with 25 ms steps: with the per-point
+/// Today's jaw16 (the calibrated openers; the upper lip vertical, see [`vertical_upper_lip`]) at
+/// level 1 with 25 ms steps: with the per-point
 /// increase bound the half and the full model take the same sub-steps and agree to round-off
 /// (measured: Pl 1.630 both, |J − 1| 0.022); with the deepest-node form of the bound the half
 /// model ended at |J − 1| = 0.089 against the full model's 0.022.

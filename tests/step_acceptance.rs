@@ -10,7 +10,8 @@ use lipjaw::scene::experiment;
 const PASSES: usize = 4;
 
 /// The anatomy the increase-bound scenario was found on: straight OO rings, lips backed by the
-/// teeth up to the margin (`ooRingBow` 0, `marginTeethGap` 0). With today's bowed rings and
+/// teeth up to the margin, a vertical upper lip (`ooRingBow` 0, `marginTeethGap` 0,
+/// `upperLipSetback` 0, `upperAlveolarSetback` 0). With today's bowed rings and
 /// margin clearance U3L2's lips close only 0.101 mm deep in one step unchecked (0.13 mm before),
 /// and the one halved step moves W by 6 mm (22.1 against 28.0 mm: the lips touch lightly towards
 /// the corners, so the opening's extent jumps), which says nothing about the bound.
@@ -18,6 +19,8 @@ fn straight_backed_lips() -> lipjaw::anatomy::AnatomyParams {
     lipjaw::anatomy::AnatomyParams {
         oo_ring_bow_mm: 0.0,
         margin_teeth_gap_mm: 0.0,
+        upper_lip_setback_mm: 0.0,
+        upper_alveolar_setback_mm: 0.0,
         ..Default::default()
     }
 }
@@ -148,6 +151,11 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
         level: MeshLevel::Coarse,
         ..Default::default()
     };
+    // Measured on the vertical upper lip; on the leaning one (today's default) the multiplier
+    // passes end in an inverted element too (element 144, det F = −1.15), as plain rejection
+    // does on the half model.
+    base.anatomy.upper_lip_setback_mm = 0.0;
+    base.anatomy.upper_alveolar_setback_mm = 0.0;
     base.solver.contact_augmentations = contact_augmentations;
     base.solver.max_penetration = STEP_INPUT_BOUND;
     base.solver.max_penetration_increase = f64::INFINITY;

@@ -541,6 +541,18 @@ fn anatomy_description(name: &str) -> &'static str {
             "Clearance between the lip margin's deep surface and the teeth at rest (0: backed)"
         }
         "lipMarginTaper" => "Thinning of the lips towards the margin (0: no taper)",
+        "upperAlveolarSetback" => {
+            "Recession of the upper incisors' labial face and the deep upper lip at the nose base"
+        }
+        "upperLipSetback" => {
+            "Recession of the upper lip's skin at the nose base behind the vermilion"
+        }
+        "lowerLipSetback" => {
+            "Recession of the lower lip's skin at the chin groove behind the vermilion"
+        }
+        "marginGapExtent" => {
+            "Height from the lip opening over which the margin clearance falls to zero"
+        }
         other => panic!("anatomy parameter {other} has no FMU description"),
     }
 }

@@ -47,7 +47,9 @@ fn law_energy(k: f64, delta: f64, s: f64) -> f64 {
 }
 
 /// The incisor and gum surface: radius r(y) = R + d(y) about the vertical axis through
-/// (0, ·, −R), with d(y) = −overjet·(1 − smoothstep(y; e − 3 mm, e)). Lengths in m.
+/// (0, ·, −R), with d(y) = −overjet·(1 − smoothstep(y; e − 3 mm, e)) below the upper incisal edge
+/// e and, above it, minus the recession of the proclined labial face
+/// ([`TeethProfile::upper_recession`]). Lengths in m.
 ///
 /// With an [`IncisalTip`] the surface is instead one tooth row alone, the lower incisors: a plate
 /// of radius R − overjet (labial face), 2·r thick, closed at its tip by a half-round incisal edge
@@ -64,6 +66,11 @@ pub struct TeethProfile {
     pub transition: f64,
     /// `Some`: the lower incisors alone, a plate ending in a rounded incisal edge.
     pub incisal_tip: Option<IncisalTip>,
+    /// Backward slope of the labial face above the upper incisal edge (setback per unit
+    /// height, dimensionless): the proclined upper incisors and the alveolar process above
+    /// them recede as they rise. The setback −slope·ramp(y − e) starts with zero slope at the
+    /// edge and reaches its full slope over `transition` (C¹). 0: a vertical face.
+    pub upper_slope: f64,
 }
 
 /// The incisal edge of the lower incisors modelled as a plate (lengths in m).
@@ -78,6 +85,28 @@ pub struct IncisalTip {
 impl TeethProfile {
     /// Setback d(y) and its first two derivatives.
     pub fn setback(&self, y: f64) -> (f64, f64, f64) {
+        let (r, dr, ddr) = self.upper_recession(y);
+        let (d, dd, ddd) = self.overjet_setback(y);
+        (d - r, dd - dr, ddd - ddr)
+    }
+
+    /// The recession of the proclined upper labial face above the incisal edge (see
+    /// [`TeethProfile::upper_slope`]) and its first two derivatives: slope·x²/(2t) over the
+    /// first `transition` t above the edge, slope·(x − t/2) beyond, x = y − edge.
+    pub fn upper_recession(&self, y: f64) -> (f64, f64, f64) {
+        let (s, t) = (self.upper_slope, self.transition);
+        let x = y - self.edge;
+        if s == 0.0 || x <= 0.0 {
+            (0.0, 0.0, 0.0)
+        } else if x < t {
+            (s * x * x / (2.0 * t), s * x / t, s / t)
+        } else {
+            (s * (x - 0.5 * t), s, 0.0)
+        }
+    }
+
+    /// The step from the upper to the lower incisors' radius below the upper edge.
+    fn overjet_setback(&self, y: f64) -> (f64, f64, f64) {
         let a = self.edge - self.transition;
         let t = ((y - a) / self.transition).clamp(0.0, 1.0);
         if t <= 0.0 {
@@ -539,6 +568,7 @@ mod tests {
             edge: -0.0015,
             transition: 0.003,
             incisal_tip: None,
+            upper_slope: 0.0,
         };
         let a0 = Vec3::new(0.0, 0.0019, -0.005);
         let b0 = a0 + Vec3::new(0.0, 0.0, -0.04);
@@ -556,6 +586,42 @@ mod tests {
             ContactParams::default(),
         );
         (c, a0, b0)
+    }
+
+    #[test]
+    fn the_receding_upper_face_has_exact_derivatives() {
+        let p = TeethProfile {
+            arch_radius: 0.045,
+            overjet: 0.005,
+            edge: -0.0015,
+            transition: 0.003,
+            incisal_tip: None,
+            upper_slope: 0.12,
+        };
+        // Continuity of the recession and its slope at both ends of the onset ramp.
+        for y in [p.edge, p.edge + p.transition] {
+            let (a, b) = (p.setback(y - 1e-12), p.setback(y + 1e-12));
+            assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-6);
+        }
+        let h = 1e-7;
+        for y in [-0.006, -0.003, -0.0005, 0.0005, 0.004, 0.015] {
+            let x = Vec3::new(0.004, y, 0.0012);
+            let (_, n, hess) = p.gap(&x);
+            for i in 0..3 {
+                let mut e = Vec3::zeros();
+                e[i] = h;
+                let (gp, np, _) = p.gap(&(x + e));
+                let (gm, nm, _) = p.gap(&(x - e));
+                assert!(
+                    ((gp - gm) / (2.0 * h) - n[i]).abs() < 1e-6,
+                    "y {y}: dg/dx{i}"
+                );
+                let col = (np - nm) / (2.0 * h);
+                for j in 0..3 {
+                    assert!((col[j] - hess[(j, i)]).abs() < 1e-3, "y {y}: H[{j}{i}]");
+                }
+            }
+        }
     }
 
     #[test]

@@ -14,7 +14,11 @@
 //! The grid is mapped to 3-D by wrapping it around the arch, a circle of radius
 //! `arch_radius_mm` in the transverse plane, with the labial face of the upper incisors at z = 0.
 //! The deep surface steps back by the overjet below the upper incisor edge (the lower incisors sit
-//! behind the upper ones); the skin surface follows the lip thicknesses.
+//! behind the upper ones); the skin surface follows the lip thicknesses. Above the upper incisal
+//! edge the labial face (the proclined incisors and the alveolar process) recedes by
+//! `upper_alveolar_setback_mm` at the nose base and the upper lip's skin by
+//! `upper_lip_setback_mm`, so that the upper lip leans forward and its vermilion is its most
+//! anterior point; below the slit the skin recedes by `lower_lip_setback_mm` at the chin groove.
 
 use super::fibres::fibre_directions;
 use super::quality::MeshReport;
@@ -202,6 +206,45 @@ impl Geometry {
         let e = self.a.upper_incisor_edge_mm;
         -self.a.overjet_mm * (1.0 - smoothstep(v, e - TEETH_TRANSITION_MM, e))
     }
+    /// The C¹ ramp of the upper face's recession above the incisal edge, normalised to 1 at the
+    /// nose base (v = `upper_lip_height_mm`): zero slope at the edge, full slope from one
+    /// transition height above it (the same ramp as the teeth's
+    /// [`TeethProfile::upper_recession`]).
+    fn recession_ramp(&self, v: f64) -> f64 {
+        let a = &self.a;
+        let t = TEETH_TRANSITION_MM;
+        let x = v - a.upper_incisor_edge_mm;
+        let r = if x <= 0.0 {
+            0.0
+        } else if x < t {
+            x * x / (2.0 * t)
+        } else {
+            x - 0.5 * t
+        };
+        r / (a.upper_lip_height_mm - a.upper_incisor_edge_mm - 0.5 * t)
+    }
+    /// The lower lip's skin recession ramp, normalised to 1 at the chin groove (v =
+    /// −`lower_lip_height_mm`): zero slope at the slit, full slope from one transition height
+    /// below it.
+    fn lower_ramp(&self, v: f64) -> f64 {
+        let t = TEETH_TRANSITION_MM;
+        let x = -v;
+        let r = if x <= 0.0 {
+            0.0
+        } else if x < t {
+            x * x / (2.0 * t)
+        } else {
+            x - 0.5 * t
+        };
+        r / (self.a.lower_lip_height_mm - 0.5 * t)
+    }
+    /// Backward slope of the upper labial face (setback per unit height), from
+    /// `upper_alveolar_setback_mm` at the nose base.
+    fn upper_slope(&self) -> f64 {
+        let a = &self.a;
+        a.upper_alveolar_setback_mm
+            / (a.upper_lip_height_mm - a.upper_incisor_edge_mm - 0.5 * TEETH_TRANSITION_MM)
+    }
     /// Distance from the arch to the skin along the normal.
     fn skin_offset(&self, u: f64, v: f64) -> f64 {
         let a = &self.a;
@@ -242,7 +285,7 @@ impl Geometry {
         }
         let u0 = 0.5 * a.mouth_width_mm;
         let w = a.oo_ring_width_mm;
-        (1.0 - vg.abs() / (2.0 * w)).max(0.0) * (1.0 - smoothstep(u.abs(), u0 - w, u0))
+        (1.0 - vg.abs() / a.margin_gap_extent_mm).max(0.0) * (1.0 - smoothstep(u.abs(), u0 - w, u0))
     }
     /// Position of grid point (u, `vg`, w), its height moved to `v` by the rest opening and
     /// bowed, with the margin's clearance and taper.
@@ -254,6 +297,19 @@ impl Geometry {
         let n = self.normal(u);
         let deep = self.deep_offset(v) + self.a.margin_teeth_gap_mm * m;
         let skin = (self.skin_offset(u, v) - self.a.lip_margin_taper_mm * m).max(deep + 2.0);
+        let a = &self.a;
+        let (deep, skin) = if a.upper_alveolar_setback_mm == 0.0
+            && a.upper_lip_setback_mm == 0.0
+            && a.lower_lip_setback_mm == 0.0
+        {
+            (deep, skin)
+        } else {
+            let r = self.recession_ramp(v);
+            let deep = deep - a.upper_alveolar_setback_mm * r;
+            let skin =
+                skin - a.upper_lip_setback_mm * r - a.lower_lip_setback_mm * self.lower_ramp(v);
+            (deep, skin.max(deep + 2.0))
+        };
         self.arch(u, v) + n * (deep + w * (skin - deep))
     }
 }
@@ -549,6 +605,7 @@ pub fn build_face_part(
         edge: e * 1e-3,
         transition: TEETH_TRANSITION_MM * 1e-3,
         incisal_tip: None,
+        upper_slope: geo.upper_slope(),
     };
     let lower_teeth =
         teeth.lower_incisors((e + a.overbite_mm) * 1e-3, LOWER_INCISAL_RADIUS_MM * 1e-3);
@@ -803,6 +860,59 @@ mod tests {
                 "one upper and one lower deep margin node on the midline"
             );
         }
+    }
+
+    #[test]
+    fn a_receding_upper_face_keeps_the_deep_surface_on_the_teeth() {
+        let vertical = AnatomyParams {
+            upper_alveolar_setback_mm: 0.0,
+            upper_lip_setback_mm: 0.0,
+            ..Default::default()
+        };
+        let leaning = AnatomyParams {
+            upper_alveolar_setback_mm: 3.0,
+            upper_lip_setback_mm: 2.0,
+            ..vertical
+        };
+        let (f0, f1) = (
+            build_face(&vertical, MeshLevel::Coarse).unwrap(),
+            build_face(&leaning, MeshLevel::Coarse).unwrap(),
+        );
+        assert_eq!(f0.teeth.upper_slope, 0.0);
+        assert!(f1.report.min_scaled_jacobian > 0.2);
+        // Above the margin region every free deep node lies on the (receding) teeth surface.
+        for f in [&f0, &f1] {
+            let mut checked = 0;
+            for &n in &f.deep_free_nodes {
+                let p = f.mesh.nodes[n];
+                if p.y > 12e-3 {
+                    assert!(f.teeth.gap(&p).0.abs() < 1e-9, "gap {}", f.teeth.gap(&p).0);
+                    checked += 1;
+                }
+            }
+            assert!(checked > 10);
+        }
+        // On the midline, from 1.5 mm above the incisal edge (−1.5 mm) the recession is linear,
+        // y/17 mm of the setback (full at the nose base, y = 17 mm): 3 mm deep, 2 mm skin.
+        let h = leaning.upper_lip_height_mm * 1e-3;
+        let mut deep_checked = 0;
+        for n in 0..f0.face_nodes {
+            let (p0, p1) = (f0.mesh.nodes[n], f1.mesh.nodes[n]);
+            if p0.x.abs() > 1e-9 || p0.y < 12e-3 {
+                continue;
+            }
+            assert!((p0.y - p1.y).abs() < 1e-12);
+            let r = p0.y / h;
+            if f0.midline_skin.contains(&n) {
+                assert!((p0.z - p1.z - 2e-3 * r).abs() < 1e-9, "skin at y {}", p0.y);
+            } else if f0.teeth.gap(&p0).0.abs() < 1e-9 {
+                assert!((p0.z - p1.z - 3e-3 * r).abs() < 1e-9, "deep at y {}", p0.y);
+                deep_checked += 1;
+            }
+        }
+        assert!(deep_checked >= 2);
+        let e = Vec3::new(0.0, leaning.upper_incisor_edge_mm * 1e-3, 0.0);
+        assert!(f1.teeth.gap(&e).0.abs() < 1e-12);
     }
 
     #[test]
