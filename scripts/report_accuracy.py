@@ -25,7 +25,8 @@ Error measures (per scene): for each metric m, |m - m_ref| and |m - m_paper|; th
 figure and the Pareto front is the largest length error over Pu, Pl, W, H (and the jaw opening in
 experiment 3), in mm. The area A (mm^2) is reported per column but not mixed into the scalar.
 
-Usage: scripts/report-accuracy [--quick] [--budget-s S] [--out DIR]
+Usage: scripts/report-accuracy [--quick] [--budget-s S] [--out DIR] [--resume]
+(--out defaults to target/accuracy, or target/accuracy-quick with --quick)
 """
 
 from __future__ import annotations
@@ -80,7 +81,7 @@ class Combo:
 
     def fineness(self) -> tuple:
         """Sort key: larger is finer (level, then smaller step, then Newton, then tighter tol,
-        then direct solves before reused factorisations)."""
+        then direct solves before reused factorisations, then fewer contact augmentations)."""
         return (self.level, -self.step_ms, self.mode == "N", -self.tol if self.mode == "N" else 0.0,
                 self.reuse_tol == 0.0, -self.reuse_tol, -self.aug)
 
@@ -252,7 +253,9 @@ def main() -> int:
     ap.add_argument("--budget-s", type=float, default=math.inf,
                     help="stop starting new runs once this much wall time is spent (finest last)")
     ap.add_argument("--timeout-s", type=float, default=1800.0, help="per-run limit")
-    ap.add_argument("--out", default=str(REPO / "target" / "accuracy"))
+    ap.add_argument("--out", default=None,
+                    help="output directory (default target/accuracy, with --quick target/accuracy-quick, "
+                         "so that a quick run never overwrites the full sweep's runs.jsonl)")
     ap.add_argument("--fmu", default=os.environ.get("LIPJAW_FMU", str(REPO / "target" / "fmu" / "LipJaw.fmu")))
     ap.add_argument("--cases", default="U3L2,jaw16")
     ap.add_argument("--resume", action="store_true", help="reuse results in OUT/runs.jsonl")
@@ -264,7 +267,7 @@ def main() -> int:
 
     combos, ref_combo, neighbours = quick_grid() if a.quick else full_grid()
     cases = [c for c in a.cases.split(",") if c]
-    out = pathlib.Path(a.out)
+    out = pathlib.Path(a.out or REPO / "target" / ("accuracy-quick" if a.quick else "accuracy"))
     out.mkdir(parents=True, exist_ok=True)
     log_path = out / "runs.jsonl"
     done: dict[tuple, dict] = {}

@@ -59,10 +59,11 @@ pub struct AnatomyParams {
     /// fits experiments 1–2 better (W RMS 14 / 2.7 mm) but left 0.19 mm of penetration at 500 ms in
     /// experiment 3's jaw16, over the test's 0.1 mm.
     ///
-    /// Re-measured in session 5 on the adopted anatomy (bowed rings, margin clearance; level 1,
+    /// Re-measured in session 5 on the anatomy of then (bowed rings, margin clearance, the upper
+    /// lip still vertical: `upper_lip_setback_mm` and `upper_alveolar_setback_mm` 0; level 1,
     /// `lipjaw reproduce --experiment 1|2|3 --level 1 --anatomy restOpeningWidth=W`): 25 mm keeps
     /// the same findings and the jaw calibration (9.75 / 15.97 / 21.15 mm), penetration is no
-    /// longer a problem (jaw16 0.015 mm), and the RMS errors fall (experiment 1 Pl / W / A
+    /// longer a problem (jaw16 0.015 mm), and the RMS errors fall but experiment 1's H (Pl / W / A
     /// 1.74 / 16.7 / 34.9 → 1.54 / 14.3 / 27.9; experiment 2 Pl / W 2.53 / 9.0 → 2.10 / 5.7;
     /// experiment 1 H 1.06 → 1.16), but superficial ring 1 no longer closes the lips (S1: A 0 →
     /// 15.6 mm², W 23.8 mm) and the deep layer's growing width rests on a 0.16 mm step; 22 and
@@ -143,9 +144,9 @@ pub struct AnatomyParams {
     /// `upper_lip_height_mm`, linearly in height from the edge (a C¹ ramp over the first 3 mm
     /// above it) and on beyond; the lower incisors and the jaw's incisor points are unchanged.
     /// The skin is set back by `upper_lip_setback_mm` independently (equal values tilt the upper
-    /// lip without changing its thickness). Default 2 (with `upper_lip_setback_mm` 2: the whole
-    /// upper lip leans forward by about 7°, keeping its 11 mm thickness); 0 gives the vertical
-    /// labial face of the model before.
+    /// lip without changing its thickness; 2 and 2 lean the whole upper lip forward by about 7°,
+    /// keeping its 11 mm thickness). Default 0: the vertical labial face (see
+    /// `upper_lip_setback_mm` for why the leaning lip is not the default).
     ///
     /// Calibration: see `upper_lip_setback_mm`; on its own (with the skin set back 2 mm) 2–4 mm
     /// changed no finding and kept the teeth contact within 0.1 mm (level 0), 3 mm lowered the
@@ -163,10 +164,10 @@ pub struct AnatomyParams {
     /// protrusion did not grow with ring. With the lip leaning forward the protrusion is that of
     /// the vermilion, as in a profile photograph or the reference's lip-point measure.
     ///
-    /// Calibration: the default 2 mm (with `upper_alveolar_setback_mm` 2; the lower end of the
-    /// norm) was chosen by a screen of experiments 1–3 (README, "Experiment 1: the upper lip's
-    /// profile"): skin setback 0–4 mm × alveolar setback 0–6 mm at mesh level 0, the leads
-    /// checked at level 1. At level 1 it adds "protrusion grows with ring" in the deep and the
+    /// Measured, not adopted (default 0, the vertical lip): a screen of experiments 1–3 (README,
+    /// "Experiment 1: the upper lip's profile"; skin setback 0–4 mm × alveolar setback 0–6 mm at
+    /// mesh level 0, the leads checked at level 1) found 2 mm (with `upper_alveolar_setback_mm`
+    /// 2; the lower end of the norm) best. At level 1 it adds "protrusion grows with ring" in the deep and the
     /// middle layer (Pu D −0.67/−0.28/1.64/2.21 mm: ring 1 rolls the vermilion back, ring 2
     /// still pulls the whole lip back a little), loses none, experiment 3 keeps 4/4 and its jaw
     /// calibration; the same seven findings hold at level 1 for 1.75–2.5 mm (with 2 mm alveolar
@@ -174,6 +175,10 @@ pub struct AnatomyParams {
     /// little (the ring-2 lip point still ties with ring 1); from 3 mm on (the norm's mean is
     /// 3.5) upper 3 + lower 2 opens past the rounding range (A 30–37 mm²). The deep and middle
     /// rings 1–2 move the vermilion back (Pu −0.67 to −0.06 mm) where the paper's protrude it.
+    /// Not adopted because the leaning lip makes fast inputs much harsher: U3L2 ramped to 0.5 in
+    /// 100 ms (the stability report's control case) inverts an element at 40 ms at level 0 and
+    /// reaches |J − 1| = 0.128 with 21 halvings at level 1 (0.020 and 0.014 on the vertical lip),
+    /// and 20 ms steps with one contact augmentation move jaw16's Pu by 1.2 mm at level 1.
     pub upper_lip_setback_mm: f64,
     /// Recession of the lower lip's skin at the chin groove behind the lower vermilion (mm):
     /// the labiomental fold lies behind the lower lip's most anterior point. The skin below the
@@ -225,8 +230,8 @@ impl Default for AnatomyParams {
             oo_ring_bow_mm: 2.0,
             margin_teeth_gap_mm: 4.0,
             lip_margin_taper_mm: 0.0,
-            upper_alveolar_setback_mm: 2.0,
-            upper_lip_setback_mm: 2.0,
+            upper_alveolar_setback_mm: 0.0,
+            upper_lip_setback_mm: 0.0,
             lower_lip_setback_mm: 0.0,
             margin_gap_extent_mm: 8.0,
         }

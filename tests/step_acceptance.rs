@@ -223,10 +223,11 @@ fn no_accepted_state_changes_an_element_volume_beyond_the_bound() {
 
 /// Large steps for closed-loop use (issue 7, speed): with 20 ms steps a linearly implicit step
 /// does not see a lip–lip contact point that is open at its start, so the point closes 0.1–0.27 mm
-/// deep within the step and plain rejection halves many steps (U3L2 at the coarse level: 123
-/// solves at 20 ms, 49 of them halvings, against 100 at 5 ms). One multiplier pass carries such a
-/// step instead, and the multipliers it leaves carry the next ones (47 solves). jaw16 halves
-/// less at 20 ms (39 solves plain, 44 with the pass), so for it the test checks only that the pass
+/// deep within the step and plain rejection halves nearly every step (U3L2 at the coarse level:
+/// 213 solves at 20 ms, 94 halvings, against 102 at 5 ms; 123 and 49 with the opt-in leaning
+/// upper lip). One multiplier pass carries such a step instead, and the multipliers it leaves
+/// carry the next ones (29 solves; 47 on the leaning lip). jaw16 hardly halves at 20 ms (27
+/// solves plain, 26 with the pass), so for it the test checks only that the pass
 /// keeps the run complete and close to the 5 ms run (the accuracy report,
 /// `scripts/report-accuracy`, measures both against the reference).
 #[test]
