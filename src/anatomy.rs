@@ -178,7 +178,10 @@ pub struct AnatomyParams {
     /// Not adopted because the leaning lip makes fast inputs much harsher: U3L2 ramped to 0.5 in
     /// 100 ms (the stability report's control case) inverts an element at 40 ms at level 0 and
     /// reaches |J − 1| = 0.128 with 21 halvings at level 1 (0.020 and 0.014 on the vertical lip),
-    /// and 20 ms steps with one contact augmentation move jaw16's Pu by 1.2 mm at level 1.
+    /// and 20 ms steps with one contact augmentation move jaw16's Pu by 1.2 mm at level 1. The
+    /// inversion is a snap-through: the upper deep ring-1 element over the margin's clearance
+    /// jumps 4 mm forward within one 5 ms step (Pu 0.33 → 4.93 mm at 30–35 ms), which a linearly
+    /// implicit step overshoots; full Newton follows it through smaller snaps with halvings.
     pub upper_lip_setback_mm: f64,
     /// Recession of the lower lip's skin at the chin groove behind the lower vermilion (mm):
     /// the labiomental fold lies behind the lower lip's most anterior point. The skin below the
