@@ -121,3 +121,27 @@ def test_state_of_another_mesh_level(fmu):
             assert all(same_bits(x, y) for x, y in zip(got, ref)), "restored state is a mixture"
         else:
             assert b.do_step(0.0, H) == OK, "after refusing, the instance goes on as before"
+
+
+def test_state_restores_bit_for_bit_in_the_closed_loop_setting(fmu):
+    """20 ms steps with one contact augmentation (the accuracy report's closed-loop setting): the
+    multiplier passes change the contact state within steps, so a restored state must carry the
+    multipliers; the continuation after fmi2SetFMUstate equals the original bit for bit."""
+    h = 0.02
+    params = {lx.MESH_LEVEL_PARAM: 0, "solver.stepSize": h, "solver.contactAugmentations": 1}
+    with Instance(fmu, logging_on=True) as inst:
+        inst.initialize(params)
+        drive(inst, INPUTS, 0.0, 5, h)
+        st, s = inst.get_state()
+        assert st == OK, inst.log_text()
+        first = drive(inst, INPUTS, 5 * h, 10, h)
+        assert inst.set_state(s) == OK
+        second = drive(inst, INPUTS, 5 * h, 10, h)
+        assert inst.free_state(s) == OK
+        # The continuation took a multiplier pass (a step with two solves and no halving; the lips
+        # close during it), else this shows nothing.
+        assert any(o["diagnostics.newtonIterations"] == 2 and o["diagnostics.substeps"] == 0
+                   for o in first), [(o["diagnostics.newtonIterations"], o["diagnostics.substeps"])
+                                     for o in first]
+    for k, (a, b) in enumerate(zip(first, second)):
+        assert same_bits(a, b), f"step {k} after restore differs: {a} vs {b}"
