@@ -394,7 +394,7 @@ def figure(out, cases, rows) -> None:
         rr = [r for r in rows if r["case"] == case and r["status"] == "ok" and not r["is_reference"]]
         for r in rr:
             e = max(r["err_ref_max_mm"], floor)
-            col = "tab:red" if r["mode"] == "N" else "tab:blue"
+            col = "tab:red" if r["mode"] == "N" else ("tab:green" if r.get("contact_augmentations") else "tab:blue")
             ax.loglog(r["wall_s"], e, markers[r["level"]], color=col, mfc="none" if not r["pareto"] else col,
                       ms=8 if r["is_default"] else 6)
             ax.annotate(r["label"], (r["wall_s"], e), fontsize=6, xytext=(3, 3), textcoords="offset points")
@@ -408,7 +408,8 @@ def figure(out, cases, rows) -> None:
                           label="default (L1 5 ms LI)", zorder=5)
         ax.set_xlabel("wall time of the 500 ms run (s)")
         ax.set_ylabel("max |error| vs reference over lengths (mm)")
-        ax.set_title(f"{case}: o L0, s L1, ^ L2, D L3; blue LI, red Newton")
+        ax.set_title(f"{case}: o L0, s L1, ^ L2, D L3; blue LI, green LI + 1 contact pass, red Newton",
+                     fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
     fig.tight_layout()
