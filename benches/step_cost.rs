@@ -67,11 +67,7 @@ fn diff(a: &StageCounters, b: &StageCounters) -> [f64; 5] {
 }
 
 fn u3l2() -> Case {
-    scene::experiment(2)
-        .expect("experiment 2")
-        .into_iter()
-        .find(|c| c.name == "U3L2")
-        .expect("U3L2")
+    scene::case(2, "U3L2").expect("U3L2")
 }
 
 fn bench_level(level: MeshLevel, n: usize) -> LevelRow {

@@ -12,7 +12,7 @@ use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::jaw::{JawParams, Mandible};
 use lipjaw::nalgebra::Point3;
 use lipjaw::runner::drive_case;
-use lipjaw::scene::experiment;
+use lipjaw::scene::find_case;
 use lipjaw::simulation::Simulation;
 
 fn main() {
@@ -20,18 +20,7 @@ fn main() {
     let name = args.get(1).map(|s| s.as_str()).unwrap_or("jaw10");
     let level =
         MeshLevel::from_index(args.get(2).and_then(|s| s.parse().ok()).unwrap_or(0)).unwrap();
-    let exp = if name.starts_with("jaw") {
-        3
-    } else if name.starts_with('U') {
-        2
-    } else {
-        1
-    };
-    let mut case = experiment(exp)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == name)
-        .unwrap();
+    let (_, mut case) = find_case(name).expect("a case of experiments 1-3");
     let mut cfg = SimulationConfig {
         level,
         scene: case.scene,

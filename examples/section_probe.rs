@@ -3,25 +3,14 @@
 //! section_probe -- D2 0 [anatomyName=value ...]` (case, mesh level).
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::runner::drive_case;
-use lipjaw::scene::experiment;
+use lipjaw::scene::find_case;
 use lipjaw::simulation::Simulation;
 
 fn main() {
     let args: Vec<String> = std::env::args().collect();
     let name = &args[1];
     let level = MeshLevel::from_index(args[2].parse().unwrap()).unwrap();
-    let exp = if name.starts_with("jaw") {
-        3
-    } else if name.starts_with('U') {
-        2
-    } else {
-        1
-    };
-    let case = experiment(exp)
-        .unwrap()
-        .into_iter()
-        .find(|c| &c.name == name)
-        .unwrap();
+    let (_, case) = find_case(name).expect("a case of experiments 1-3");
     let mut cfg = SimulationConfig {
         level,
         scene: case.scene,

@@ -29,6 +29,17 @@ fn flag<'a>(args: &'a [String], name: &str) -> Option<&'a str> {
         .map(|s| s.as_str())
 }
 
+/// The value of `name` parsed as `T`, or `None` when the flag is absent; a value that does not
+/// parse is an error naming the flag.
+fn parsed<T: std::str::FromStr>(args: &[String], name: &str) -> Result<Option<T>, String>
+where
+    T::Err: std::fmt::Display,
+{
+    flag(args, name)
+        .map(|s| s.parse::<T>().map_err(|e| format!("{name}: {e}")))
+        .transpose()
+}
+
 fn level_of(args: &[String]) -> Result<MeshLevel, String> {
     match flag(args, "--level") {
         None => Ok(MeshLevel::Default),
@@ -91,8 +102,11 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
     o
 }
 
-/// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--bulk-modulus X`, `--force-length`,
-/// `--passive-unscaled`, `--half-model` (the symmetry-plane half model), `--full-model`.
+/// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--tolerance X`,
+/// `--max-penetration-mm X`, `--max-penetration-increase-mm X`, `--max-volume-change X`,
+/// `--reuse-iterations N`, `--reuse-tolerance X`, `--contact-augmentations N`,
+/// `--anatomy name=value`, `--bulk-modulus X`, `--force-length`, `--passive-unscaled`,
+/// `--half-model` (the symmetry-plane half model), `--full-model`.
 fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), String> {
     use lipjaw::config::IntegrationMode;
     if args.iter().any(|a| a == "--full-newton") {
@@ -107,44 +121,22 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     if args.iter().any(|a| a == "--linearly-implicit") {
         cfg.solver.mode = IntegrationMode::LinearlyImplicit;
     }
-    if let Some(s) = flag(args, "--step-ms") {
-        cfg.solver.step_size = s.parse::<f64>().map_err(|e| format!("--step-ms: {e}"))? * 1e-3;
+    let sol = &mut cfg.solver;
+    if let Some(ms) = parsed::<f64>(args, "--step-ms")? {
+        sol.step_size = ms * 1e-3;
     }
-    if let Some(s) = flag(args, "--max-penetration-mm") {
-        cfg.solver.max_penetration = s
-            .parse::<f64>()
-            .map_err(|e| format!("--max-penetration-mm: {e}"))?
-            * 1e-3;
+    if let Some(mm) = parsed::<f64>(args, "--max-penetration-mm")? {
+        sol.max_penetration = mm * 1e-3;
     }
-    if let Some(s) = flag(args, "--max-penetration-increase-mm") {
-        cfg.solver.max_penetration_increase = s
-            .parse::<f64>()
-            .map_err(|e| format!("--max-penetration-increase-mm: {e}"))?
-            * 1e-3;
+    if let Some(mm) = parsed::<f64>(args, "--max-penetration-increase-mm")? {
+        sol.max_penetration_increase = mm * 1e-3;
     }
-    if let Some(s) = flag(args, "--max-volume-change") {
-        cfg.solver.max_volume_change = s
-            .parse::<f64>()
-            .map_err(|e| format!("--max-volume-change: {e}"))?;
-    }
-    if let Some(s) = flag(args, "--reuse-iterations") {
-        cfg.solver.reuse_iterations = s
-            .parse::<usize>()
-            .map_err(|e| format!("--reuse-iterations: {e}"))?;
-    }
-    if let Some(s) = flag(args, "--reuse-tolerance") {
-        cfg.solver.reuse_tolerance = s
-            .parse::<f64>()
-            .map_err(|e| format!("--reuse-tolerance: {e}"))?;
-    }
-    if let Some(s) = flag(args, "--contact-augmentations") {
-        cfg.solver.contact_augmentations = s
-            .parse::<usize>()
-            .map_err(|e| format!("--contact-augmentations: {e}"))?;
-    }
-    if let Some(s) = flag(args, "--tolerance") {
-        cfg.solver.tolerance = s.parse::<f64>().map_err(|e| format!("--tolerance: {e}"))?;
-    }
+    sol.max_volume_change = parsed(args, "--max-volume-change")?.unwrap_or(sol.max_volume_change);
+    sol.reuse_iterations = parsed(args, "--reuse-iterations")?.unwrap_or(sol.reuse_iterations);
+    sol.reuse_tolerance = parsed(args, "--reuse-tolerance")?.unwrap_or(sol.reuse_tolerance);
+    sol.contact_augmentations =
+        parsed(args, "--contact-augmentations")?.unwrap_or(sol.contact_augmentations);
+    sol.tolerance = parsed(args, "--tolerance")?.unwrap_or(sol.tolerance);
     // --anatomy name=value (names as in the FMU, e.g. restLipGap=3), repeatable.
     for (i, a) in args.iter().enumerate() {
         if a != "--anatomy" {
@@ -163,11 +155,8 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     if args.iter().any(|a| a == "--passive-unscaled") {
         cfg.materials.muscle.scale_passive_by_sigma_max = false;
     }
-    if let Some(s) = flag(args, "--bulk-modulus") {
-        cfg.materials.tissue.bulk_modulus = s
-            .parse::<f64>()
-            .map_err(|e| format!("--bulk-modulus: {e}"))?;
-    }
+    let tissue = &mut cfg.materials.tissue;
+    tissue.bulk_modulus = parsed(args, "--bulk-modulus")?.unwrap_or(tissue.bulk_modulus);
     Ok(())
 }
 
@@ -175,16 +164,10 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
 /// FMI importer would; the default is the FMU's DefaultExperiment step. Internal steps never
 /// cross a communication point, so `--step-ms` larger than this has no effect without it.
 fn comm_step_of(args: &[String]) -> Result<f64, String> {
-    match flag(args, "--comm-ms") {
+    match parsed::<f64>(args, "--comm-ms")? {
         None => Ok(COMMUNICATION_STEP),
-        Some(s) => {
-            let ms: f64 = s.parse().map_err(|e| format!("--comm-ms: {e}"))?;
-            if ms.is_finite() && ms > 0.0 {
-                Ok(ms * 1e-3)
-            } else {
-                Err(format!("--comm-ms: {s} is not a positive time"))
-            }
-        }
+        Some(ms) if ms.is_finite() && ms > 0.0 => Ok(ms * 1e-3),
+        Some(ms) => Err(format!("--comm-ms: {ms} is not a positive time")),
     }
 }
 
@@ -346,11 +329,9 @@ fn one_case(args: &[String]) -> Result<(lipjaw::scene::Case, SimulationConfig), 
         .and_then(|s| s.parse().ok())
         .ok_or("--experiment N is required")?;
     let name = flag(args, "--case").ok_or("--case NAME is required")?;
-    let case = experiment(n)
-        .ok_or_else(|| format!("no experiment {n}"))?
-        .into_iter()
-        .find(|c| c.name == name)
-        .ok_or_else(|| format!("no case {name} in experiment {n}"))?;
+    experiment(n).ok_or_else(|| format!("no experiment {n}"))?;
+    let case =
+        lipjaw::scene::case(n, name).ok_or_else(|| format!("no case {name} in experiment {n}"))?;
     let mut cfg = SimulationConfig {
         level: level_of(args)?,
         scene: case.scene,

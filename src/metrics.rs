@@ -599,11 +599,7 @@ mod tests {
         use crate::config::{MeshLevel, SimulationConfig};
         use crate::runner::{COMMUNICATION_STEP, apply_inputs};
         use crate::simulation::Simulation;
-        let case = crate::scene::experiment(2)
-            .unwrap()
-            .into_iter()
-            .find(|c| c.name == "U3L2")
-            .unwrap();
+        let case = crate::scene::case(2, "U3L2").unwrap();
         let mut sim = Simulation::new(SimulationConfig {
             level: MeshLevel::Coarse,
             scene: case.scene,

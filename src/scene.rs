@@ -380,6 +380,19 @@ pub fn experiment(n: u32) -> Option<Vec<Case>> {
     }
 }
 
+/// Experiment `n`'s case called `name` (e.g. `case(2, "U3L2")`).
+pub fn case(n: u32, name: &str) -> Option<Case> {
+    experiment(n)?.into_iter().find(|c| c.name == name)
+}
+
+/// The case called `name` in whichever experiment has it, with the experiment's number (case
+/// names are unique across experiments: `D1`…`S4`, `U3L2`…, `jaw10`…).
+pub fn find_case(name: &str) -> Option<(u32, Case)> {
+    (1..)
+        .map_while(|n| experiment(n).map(|cases| (n, cases)))
+        .find_map(|(n, cases)| cases.into_iter().find(|c| c.name == name).map(|c| (n, c)))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -417,5 +430,16 @@ mod tests {
         assert_eq!(experiment(2).unwrap().len(), 4);
         assert_eq!(experiment(3).unwrap().len(), 3);
         assert!(experiment(4).is_none());
+    }
+
+    #[test]
+    fn cases_are_found_by_name() {
+        assert_eq!(case(2, "U3L2").unwrap().name, "U3L2");
+        assert!(case(1, "U3L2").is_none());
+        for (n, name) in [(1, "D1"), (1, "S4"), (2, "U4L3"), (3, "jaw16")] {
+            let (m, c) = find_case(name).unwrap();
+            assert_eq!((m, c.name.as_str()), (n, name));
+        }
+        assert!(find_case("X9").is_none());
     }
 }

@@ -5,15 +5,11 @@
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs, run_case};
-use lipjaw::scene::{Case, experiment};
+use lipjaw::scene::{Case, case};
 use lipjaw::simulation::Simulation;
 
 fn u3l2() -> Case {
-    experiment(2)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == "U3L2")
-        .unwrap()
+    case(2, "U3L2").unwrap()
 }
 
 fn coarse(reuse_iterations: usize) -> SimulationConfig {

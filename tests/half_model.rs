@@ -14,7 +14,7 @@ use lipjaw::anatomy::AnatomyParams;
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::metrics::LipMetrics;
 use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs};
-use lipjaw::scene::{Profile, experiment};
+use lipjaw::scene::{self, Profile};
 use lipjaw::simulation::{Simulation, lip_metrics};
 use std::collections::HashMap;
 
@@ -22,11 +22,7 @@ use std::collections::HashMap;
 /// mm, mm²) and per node position (mm), and the full model's own largest asymmetry (a node
 /// against its mirror twin's mirror image, mm).
 fn compare(n: u32, name: &str, level: MeshLevel, anatomy: AnatomyParams) -> ([f64; 6], f64, f64) {
-    let case = experiment(n)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == name)
-        .unwrap();
+    let case = scene::case(n, name).unwrap();
     let sim_of = |half_model| {
         Simulation::new(SimulationConfig {
             scene: case.scene,
@@ -194,11 +190,7 @@ fn jaw16_at_25_ms(
     increase: f64,
     openers: Option<(f64, AnatomyParams)>,
 ) -> Result<lipjaw::runner::CaseResult, lipjaw::runner::RunError> {
-    let mut case = experiment(3)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == "jaw16")
-        .unwrap();
+    let mut case = scene::case(3, "jaw16").unwrap();
     let mut anatomy = vertical_upper_lip();
     if let Some((a, an)) = openers {
         for (_, p) in case.jaw_muscles.iter_mut() {

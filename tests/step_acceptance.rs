@@ -4,7 +4,7 @@
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::runner::{CaseResult, run_case};
-use lipjaw::scene::experiment;
+use lipjaw::scene::case;
 
 /// Multiplier passes used where the tests switch them on (the default is 0).
 const PASSES: usize = 4;
@@ -27,11 +27,7 @@ fn straight_backed_lips() -> lipjaw::anatomy::AnatomyParams {
 
 /// Experiment 2's best rounding case.
 fn u3l2() -> lipjaw::scene::Case {
-    experiment(2)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == "U3L2")
-        .unwrap()
+    case(2, "U3L2").unwrap()
 }
 
 /// U3L2 (experiment 2's protocol) at the coarse level with 25 ms steps and communication steps.
@@ -233,11 +229,7 @@ fn no_accepted_state_changes_an_element_volume_beyond_the_bound() {
 #[test]
 fn one_contact_augmentation_lets_the_coarse_level_take_20_ms_steps() {
     let u3l2 = u3l2();
-    let jaw16 = experiment(3)
-        .unwrap()
-        .into_iter()
-        .find(|c| c.name == "jaw16")
-        .unwrap();
+    let jaw16 = case(3, "jaw16").unwrap();
     for case in [&u3l2, &jaw16] {
         let mut cfg = SimulationConfig {
             level: MeshLevel::Coarse,
