@@ -1,6 +1,8 @@
 //! Midline section of one case: rest position (y, z) and displacement of every midline node within
-//! 22 mm of the opening, in mm, with anatomy overrides: `cargo run --release --example
-//! section_probe -- D2 0 [anatomyName=value ...]` (case, mesh level).
+//! 22 mm of the opening, in mm, and the lip opening's outline in the frontal projection at rest
+//! and at the end (x and the uncovered y interval of one scan line per mm), with anatomy
+//! overrides: `cargo run --release --example section_probe -- D2 0 [anatomyName=value ...]`
+//! (case, mesh level).
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::runner::drive_case;
 use lipjaw::scene::find_case;
@@ -21,8 +23,13 @@ fn main() {
         *cfg.anatomy.field_mut(k).unwrap() = v.parse().unwrap();
     }
     let mut sim = Simulation::new(cfg).unwrap();
+    let rest_outline = sim.opening_profile();
     drive_case(&mut sim, &case, |_, _| Ok(())).unwrap();
     println!("{name}: {}", sim.metrics());
+    println!("opening outline at rest:");
+    print_outline(&rest_outline);
+    println!("opening outline at the end:");
+    print_outline(&sim.opening_profile());
     let face = sim.face();
     let rest = &face.mesh.nodes;
     let x = sim.positions();
@@ -45,6 +52,17 @@ fn main() {
                 p.y - r.y,
                 p.z - r.z
             );
+        }
+    }
+}
+
+/// Scan lines are 0.02 mm apart; one per mm is printed, and the last.
+fn print_outline(rows: &[(f64, f64, f64)]) {
+    println!("  x mm | y low .. y high | height");
+    let last = rows.len().saturating_sub(1);
+    for (i, &(x, lo, hi)) in rows.iter().enumerate() {
+        if i % 50 == 0 || i == last {
+            println!("  {x:7.2} | {lo:6.2} .. {hi:6.2} | {:5.2}", hi - lo);
         }
     }
 }

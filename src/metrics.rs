@@ -293,7 +293,40 @@ fn opening_on_sides(
     let Some(g0) = scratch.gap_at(cx, x_range, (cy, cy)) else {
         return Opening::default();
     };
-    scan_from(g0, cx, dirs, |xs, want| scratch.gap_at(xs, x_range, want))
+    scan_from(
+        g0,
+        cx,
+        dirs,
+        |xs, want| scratch.gap_at(xs, x_range, want),
+        |_, _| {},
+    )
+}
+
+/// The opening's uncovered interval (y low, y high; mm) on every scan line from the centre
+/// outwards, as (x, y low, y high) sorted by x: the outline [`frontal_opening`] integrates. Empty
+/// when the mouth is closed. For diagnostics (what shape the opening has).
+pub fn frontal_opening_profile(
+    x: &[Vec3],
+    triangles: &[[usize; 3]],
+    centre: Vec3,
+    scratch: &mut OpeningScratch,
+) -> Vec<(f64, f64, f64)> {
+    let cx = centre.x * 1e3;
+    let cy = centre.y * 1e3;
+    let x_range = scratch.prepare(x, triangles);
+    let Some(g0) = scratch.gap_at(cx, x_range, (cy, cy)) else {
+        return Vec::new();
+    };
+    let mut rows = vec![(cx, g0.0, g0.1)];
+    scan_from(
+        g0,
+        cx,
+        &[-1.0, 1.0],
+        |xs, want| scratch.gap_at(xs, x_range, want),
+        |xs, g| rows.push((xs, g.0, g.1)),
+    );
+    rows.sort_by(|a, b| a.0.total_cmp(&b.0));
+    rows
 }
 
 /// Integrates the opening from the gap `g0` at x = `cx` outwards in the directions `dirs` (−1,
@@ -303,6 +336,7 @@ fn scan_from(
     cx: f64,
     dirs: &[f64],
     mut gap_at: impl FnMut(f64, (f64, f64)) -> Option<(f64, f64)>,
+    mut record: impl FnMut(f64, (f64, f64)),
 ) -> Opening {
     let mut area = 0.0;
     let mut h_lo = g0.0;
@@ -315,6 +349,7 @@ fn scan_from(
             let xs = cx + dir * SCAN_MM * k as f64;
             match gap_at(xs, prev) {
                 Some(g) => {
+                    record(xs, g);
                     area += 0.5 * ((prev.1 - prev.0) + (g.1 - g.0)) * SCAN_MM;
                     h_lo = h_lo.min(g.0);
                     h_hi = h_hi.max(g.1);
@@ -430,6 +465,17 @@ impl LipMetricsCalculator {
             / n
     }
 
+    /// The opening's outline at positions `x` ([`frontal_opening_profile`]; the full face's, the
+    /// half's own side for the half model).
+    pub fn opening_profile(&self, x: &[Vec3]) -> Vec<(f64, f64, f64)> {
+        frontal_opening_profile(
+            x,
+            &self.triangles,
+            self.centre(x),
+            &mut self.scratch.borrow_mut(),
+        )
+    }
+
     /// Metrics at positions `x` (m). `jaw_opening_mm` is left 0; the caller sets it.
     pub fn compute(&self, x: &[Vec3]) -> LipMetrics {
         let opening = if self.mirrored {
@@ -513,6 +559,38 @@ mod tests {
         }
     }
 
+    /// The outline is the ellipse: every scan line's interval is ±b·√(1 − (x/a)²) (within the
+    /// 720-gon's chord error), sorted by x, spanning the measured width.
+    #[test]
+    fn opening_profile_traces_an_elliptic_hole() {
+        let (a, b) = (10.0, 3.0);
+        let (x, q) = sheet_with_hole(a, b);
+        let t = tris(&q);
+        let rows = frontal_opening_profile(&x, &t, Vec3::zeros(), &mut OpeningScratch::default());
+        let o = frontal_opening(&x, &t, Vec3::zeros(), &mut OpeningScratch::default());
+        assert!(rows.windows(2).all(|w| w[0].0 < w[1].0));
+        let span = rows.last().unwrap().0 - rows[0].0;
+        assert!(
+            (span - o.width_mm).abs() <= 2.0 * SCAN_MM,
+            "{span} vs {}",
+            o.width_mm
+        );
+        for &(xs, lo, hi) in &rows {
+            let h = b * (1.0 - (xs / a).powi(2)).max(0.0).sqrt();
+            assert!(
+                (hi - h).abs() < 0.02 && (lo + h).abs() < 0.02,
+                "{xs}: {lo} {hi} vs ±{h}"
+            );
+        }
+        let closed = frontal_opening_profile(
+            &x,
+            &t,
+            Vec3::new(0.0, 0.006, 0.0),
+            &mut OpeningScratch::default(),
+        );
+        assert!(closed.is_empty(), "a centre on the sheet gives no outline");
+    }
+
     #[test]
     fn touching_lips_give_zero() {
         // Two rectangles (upper and lower lip) sharing an edge: no opening.
@@ -586,7 +664,7 @@ mod tests {
         };
         let (cx, cy) = (centre.x * 1e3, centre.y * 1e3);
         match gap_at(cx, (cy, cy)) {
-            Some(g0) => scan_from(g0, cx, &[-1.0, 1.0], gap_at),
+            Some(g0) => scan_from(g0, cx, &[-1.0, 1.0], gap_at, |_, _| {}),
             None => Opening::default(),
         }
     }

@@ -596,6 +596,13 @@ impl Simulation {
         m
     }
 
+    /// The lip opening's outline in the frontal projection, (x, y low, y high) per scan line in
+    /// mm ([`crate::metrics::frontal_opening_profile`]); for diagnostics.
+    pub fn opening_profile(&self) -> Vec<(f64, f64, f64)> {
+        let b = &self.built;
+        b.metrics.opening_profile(b.model.positions())
+    }
+
     /// Statistics of the last `advance`.
     pub fn last_stats(&self) -> StepStats {
         self.last_stats
