@@ -7,13 +7,15 @@
 //! 1. Per mesh level 0–2: the experiment-2 `U3L2` scene (OO upper ring 3 + lower ring 2, all layers)
 //!    on the paper's ramp (0 → 0.5 over 400 ms; a step input from rest to 0.5 inverts an element),
 //!    inputs set at every communication point as the runner does: first `WARMUP` communication steps
-//!    of 5 ms to leave the rest state, then `n` timed steps of 5 ms. Per step: the median wall time, and the stage split from the
+//!    of 5 ms to leave the rest state, then `n` timed steps of 5 ms (`PAPER_STEP`, the reference
+//!    toolkit's; the default is 25 ms). Per step: the median wall time, and the stage split from the
 //!    differences of [`StageCounters`] (assemble, factorise, solve, contact, metrics; "other" is the
 //!    remainder: Newton bookkeeping, state copies, checks) as means per step.
 //! 2. The whole experiment-2 `U3L2` run (500 ms, paper ramp) through
 //!    [`lipjaw::runner::run_case`] at level 0 (goal: under 0.5 s, faster than real time) and
-//!    level 1, the default (goal: at most 2 s): median of 3; at 5 ms steps (the paper's) and with
-//!    the closed-loop setting (20 ms steps and communication steps, one contact augmentation).
+//!    level 1, the default (goal: at most 2 s): median of 3; at 5 ms steps (the paper's), at the
+//!    default 25 ms steps and with session 5's closed-loop setting (20 ms steps and communication
+//!    steps, one contact augmentation).
 //! 3. Growth: least squares of ln(cost per step) against ln(DOFs) over the levels, cost ∝ DOFs^p.
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
@@ -24,6 +26,10 @@ use std::time::Instant;
 
 /// Steps taken before timing, so that contact is engaged and Newton is past its first step.
 const WARMUP: usize = 3;
+
+/// The per-step cost is measured at the reference toolkit's 5 ms steps (one solve per step), so
+/// that it compares across sessions; the default step is [`COMMUNICATION_STEP`] (25 ms).
+const PAPER_STEP: f64 = 0.005;
 
 fn median(v: &mut [f64]) -> f64 {
     v.sort_by(|a, b| a.total_cmp(b));
@@ -80,17 +86,17 @@ fn bench_level(level: MeshLevel, n: usize) -> LevelRow {
     .expect("default configuration builds");
     let build_s = t0.elapsed().as_secs_f64();
     for k in 0..WARMUP {
-        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
-        sim.advance(COMMUNICATION_STEP).expect("warm-up step");
+        apply_inputs(&mut sim, &case, k as f64 * PAPER_STEP);
+        sim.advance(PAPER_STEP).expect("warm-up step");
         sim.metrics();
     }
     let c0 = sim.counters();
     let mut walls = Vec::with_capacity(n);
     let mut newton = 0usize;
     for k in WARMUP..WARMUP + n {
-        apply_inputs(&mut sim, &case, k as f64 * COMMUNICATION_STEP);
+        apply_inputs(&mut sim, &case, k as f64 * PAPER_STEP);
         let t = Instant::now();
-        let st = sim.advance(COMMUNICATION_STEP).expect("timed step");
+        let st = sim.advance(PAPER_STEP).expect("timed step");
         // Metrics at every communication point, as the runner and the FMU do.
         std::hint::black_box(sim.metrics());
         walls.push(t.elapsed().as_secs_f64());
@@ -115,7 +121,7 @@ fn main() {
     let quick = std::env::args().any(|a| a == "--quick");
     let steps = if quick { [6, 4, 2] } else { [20, 10, 5] };
     println!(
-        "step_cost: U3L2 on the paper ramp, 5 ms communication steps, default solver settings"
+        "step_cost: U3L2 on the paper ramp, 5 ms communication steps, otherwise default solver settings"
     );
     println!(
         "(std::time medians; no criterion/divan; stages are means per step from StageCounters)\n"
@@ -179,14 +185,15 @@ fn main() {
     // Whole runs: experiment 2, U3L2, 500 ms, at the coarsest and the default level.
     let case = u3l2();
     let reps = if quick { 1 } else { 3 };
-    // The paper's 5 ms steps; the closed-loop setting on the calibrated anatomy (25 ms steps and
-    // communication steps, plain rejection; README, "Accuracy, stability and speed"); and session
-    // 5's (20 ms with one contact augmentation), which follows another path on this anatomy.
+    // The paper's 5 ms steps; the default (25 ms steps and communication steps, plain rejection,
+    // session 7, chosen from the accuracy report's front; at level 0 the closed-loop setting);
+    // and session 5's closed-loop setting (20 ms with one contact augmentation), which follows
+    // another path on the calibrated anatomy.
     for (level, goal, step, augmentations) in [
+        (MeshLevel::Coarse, 0.5, PAPER_STEP, 0),
+        (MeshLevel::Default, 2.0, PAPER_STEP, 0),
         (MeshLevel::Coarse, 0.5, COMMUNICATION_STEP, 0),
         (MeshLevel::Default, 2.0, COMMUNICATION_STEP, 0),
-        (MeshLevel::Coarse, 0.5, 0.025, 0),
-        (MeshLevel::Default, 0.5, 0.025, 0),
         (MeshLevel::Coarse, 0.5, 0.02, 1),
         (MeshLevel::Default, 0.5, 0.02, 1),
     ] {

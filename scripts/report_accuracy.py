@@ -6,15 +6,15 @@ fmpy, each in its own child process so that its peak resident memory can be read
 own rusage (``os.wait4``; ``getrusage(RUSAGE_CHILDREN).ru_maxrss`` is the maximum over *all* children
 reaped so far, so it is recorded too but is only a running maximum).
 
-Why the FMU and not ``lipjaw reproduce``: the CLI runner advances in fixed 5 ms communication
-steps and the internal step is ``min(solver.stepSize, communication step)``, so ``--step-ms`` above
-5 has no effect there. Here the communication step is ``max(5 ms, internal step)``: inputs are then
+Why the FMU: it is the shipped product, and each run's peak memory is its child's own. The internal
+step is ``min(solver.stepSize, communication step)``; here the communication step is
+``max(5 ms, internal step)`` (``MIN_COMM_STEP``): inputs are then
 sampled at the internal step, which is part of what a larger step costs in accuracy (the ramp ends
 at 400 ms and every step size here divides 400 ms, so the held level is reached exactly).
 
 Grid: a full factorial (4 levels x 6 steps x 4 solver settings x 2 scenes = 192 runs, level 3
 taking minutes each) does not fit a 2-core machine, so the sweep is one factor at a time around the
-defaults (level 1, 5 ms, linearly implicit) plus a refinement chain to the reference. The reference
+session 5's defaults (level 1, 5 ms, linearly implicit) plus a refinement chain to the reference. The reference
 is level 3 at 2.5 ms, linearly implicit (a level-3 run costs about 90 s per 5 ms of step size on
 one core, full Newton 3-4x more, so Newton and 1 ms at level 3 do not fit). Its neighbours one notch
 coarser (level 2 at 2.5 ms; level 3 at 5 ms) are run too and their differences from the reference
@@ -53,7 +53,7 @@ ALL_METRICS = ("Pu", "Pl", "W", "H", "A", "jaw_opening")
 #: (experiment, case name) of the two fixed scenes.
 SCENES = {"U3L2": 2, "jaw16": 3}
 #: The library defaults (src/config.rs SolverSettings::default, MeshLevel::Default).
-DEFAULT = dict(level=1, step_ms=5.0, mode="LI", tol=1e-6)
+DEFAULT = dict(level=1, step_ms=25.0, mode="LI", tol=1e-6)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -101,6 +101,9 @@ class Combo:
 
 
 STEPS = (1.0, 2.5, 5.0, 10.0, 25.0, 50.0)
+#: Shortest communication step (s): inputs are sampled at max(this, the internal step), the
+#: paper protocol's 5 ms for the short steps.
+MIN_COMM_STEP = 0.005
 #: Conjugate-gradient iterations of the factorisation-reuse combinations.
 REUSE_ITERATIONS = 10
 TOLS = (1e-4, 1e-6, 1e-8)
@@ -154,7 +157,7 @@ def quick_grid() -> tuple[list[Combo], Combo, list[Combo]]:
 def child(spec: dict) -> None:
     case = next(c for c in lx.experiment(spec["experiment"]) if c.name == spec["case"])
     combo = Combo(**spec["combo"])
-    comm = max(lx.COMM_STEP, combo.step_ms * 1e-3)
+    comm = max(MIN_COMM_STEP, combo.step_ms * 1e-3)
     out: dict = {"ok": False}
     try:
         run = lx.run_case(spec["fmu"], case, combo.level, combo.start_values(), comm_step=comm)
@@ -405,7 +408,7 @@ def figure(out, cases, rows) -> None:
         for r in rr:
             if r["is_default"]:
                 ax.loglog(r["wall_s"], max(r["err_ref_max_mm"], floor), "*", color="gold", ms=16, mec="k",
-                          label="default (L1 5 ms LI)", zorder=5)
+                          label="default (L1 25 ms LI)", zorder=5)
         ax.set_xlabel("wall time of the 500 ms run (s)")
         ax.set_ylabel("max |error| vs reference over lengths (mm)")
         ax.set_title(f"{case}: o L0, s L1, ^ L2, D L3; blue LI, green LI + 1 contact pass, red Newton",
@@ -473,6 +476,19 @@ def markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick) 
                  + ("**on the front**" if d["pareto"] else f"off the front: a front point at least as accurate is "
                     f"{factor:.2g}× faster") + "; front: " + ", ".join(
                      f"{f['label']} ({fmt(f['wall_s'])} s, {fmt(f['err_ref_max_mm'])} mm)" for f in front))
+        # The default level is fixed by the mesh requirement (comparable to the reference mesh in
+        # the lips); among its own runs, how far is the default from that level's front?
+        same = [r for r in rr if r["level"] == d["level"]]
+        lf = [r for r, f in zip(same, pareto([(r["wall_s"], r["err_ref_max_mm"]) for r in same])) if f]
+        lbetter = [f for f in lf if f["err_ref_max_mm"] <= d["err_ref_max_mm"]]
+        fastest = min(lbetter, key=lambda f: f["wall_s"]) if lbetter else d
+        lfactor = d["wall_s"] / fastest["wall_s"]
+        best = min(r["err_ref_max_mm"] for r in same)
+        L.append(f"  - among the level-{d['level']} runs: "
+                 + ("**on the level's front**" if d in lf else
+                    f"the fastest level-{d['level']} front point at least as accurate, {fastest['label']} "
+                    f"({fmt(fastest['wall_s'])} s, {fmt(fastest['err_ref_max_mm'])} mm), is {lfactor:.2g}× faster")
+                 + f"; the level's most accurate run is {fmt(best)} mm, the default {fmt(d['err_ref_max_mm'])} mm")
     if skipped:
         L.append("\n## Not run (budget)\n")
         L.append(", ".join(f"{c} {k.label}" for c, k in skipped))

@@ -22,6 +22,16 @@ pub enum MassKind {
     Consistent,
 }
 
+/// The default internal step (s), chosen from the accuracy report's front
+/// (`docs/reports/accuracy.md`): at the default mesh level, 25 ms linearly implicit steps are
+/// the fastest level-1 runs and as accurate against the level-3 reference as any step down to
+/// 1 ms (U3L2 0.98 against 1.02 mm at 5 ms, jaw16 0.95 against 0.87 mm: the level's mesh error
+/// dominates), in a quarter (U3L2) to two thirds (jaw16) of the 5 ms run's time. Every case of
+/// experiments 1–3 at level 1 is within 0.2 mm (A 2.4 mm²) of its 5 ms run (`lipjaw reproduce
+/// --experiment 1|2|3 --step-ms 5|25 --comm-ms 5|25 --json`, session 7). The reference toolkit's
+/// 5 ms (one solve per 5 ms step) is `solver.stepSize` = 0.005.
+pub const DEFAULT_STEP_SIZE: f64 = 0.025;
+
 /// Time-integration and solver tunables.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverSettings {
@@ -123,7 +133,7 @@ impl SolverSettings {
 impl Default for SolverSettings {
     fn default() -> Self {
         Self {
-            step_size: 0.005,
+            step_size: DEFAULT_STEP_SIZE,
             mode: IntegrationMode::LinearlyImplicit,
             tolerance: 1e-6,
             max_newton_iterations: 25,

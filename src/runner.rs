@@ -9,8 +9,9 @@ use crate::scene::Case;
 use crate::simulation::{ConfigError, Simulation, StageCounters, StepFailure};
 use std::time::Instant;
 
-/// The default communication step (s), the FMU's DefaultExperiment step.
-pub const COMMUNICATION_STEP: f64 = 0.005;
+/// The default communication step (s), the FMU's DefaultExperiment step: the default internal
+/// step ([`crate::config::DEFAULT_STEP_SIZE`]), so that default runs take the default steps.
+pub const COMMUNICATION_STEP: f64 = crate::config::DEFAULT_STEP_SIZE;
 
 /// What one run produced.
 #[derive(Debug, Clone)]
@@ -67,6 +68,15 @@ pub fn apply_inputs(sim: &mut Simulation, case: &Case, t: f64) {
     }
 }
 
+/// The length of communication step k on the grid t_k = k·h: t_{k+1} − t_k, as an importer that
+/// keeps its communication points on the grid computes it (fmpy's `simulate_fmu` does). It
+/// differs from h by a few ulps at some k (3·0.025 − 2·0.025 = 0.025000000000000008); stepping
+/// by h itself instead put the runner's experiment-3 runs at 25 ms steps 2e-5 mm away from the
+/// FMU's, where the contacts amplify the difference (session 7).
+pub fn grid_step(k: usize, h: f64) -> f64 {
+    (k + 1) as f64 * h - k as f64 * h
+}
+
 /// Drives `sim` through the whole of `case` in [`COMMUNICATION_STEP`]s, the inputs set at every
 /// communication point as [`run_case`] does; `after(sim, k)` runs after communication step k
 /// (1-based). Fails with the reason of the first step that could not be taken or of `after`.
@@ -78,7 +88,8 @@ pub fn drive_case(
     let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
     for k in 0..steps {
         apply_inputs(sim, case, k as f64 * COMMUNICATION_STEP);
-        sim.advance(COMMUNICATION_STEP).map_err(|e| e.to_string())?;
+        sim.advance(grid_step(k, COMMUNICATION_STEP))
+            .map_err(|e| e.to_string())?;
         after(sim, k + 1)?;
     }
     Ok(())
@@ -112,7 +123,9 @@ pub fn run_case(
     for k in 0..n {
         let t = k as f64 * comm_step;
         apply_inputs(&mut sim, case, t);
-        let st = sim.advance(comm_step).map_err(RunError::Step)?;
+        let st = sim
+            .advance(grid_step(k, comm_step))
+            .map_err(RunError::Step)?;
         res.newton_iterations += st.newton_iterations;
         res.substeps += st.substeps;
         res.max_volume_change = res.max_volume_change.max(st.max_volume_change);

@@ -2,9 +2,13 @@
 //! preconditioned with the last factorisation and factorises only when they do not converge.
 //! The run must be the direct solves' run to well under the metrics' precision, must factorise
 //! less, and a run continued from a saved state must repeat the original bit for bit.
+//!
+//! At the reference toolkit's 5 ms steps: at the default 25 ms steps consecutive tangents differ
+//! too much for the preconditioned iterations to converge and no solve reuses a factorisation
+//! (U3L2 at level 0: 0 of 20 solves, measured in session 7), so reuse stays off by default.
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
-use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs, run_case};
+use lipjaw::runner::{apply_inputs, run_case};
 use lipjaw::scene::{Case, case};
 use lipjaw::simulation::Simulation;
 
@@ -12,11 +16,15 @@ fn u3l2() -> Case {
     case(2, "U3L2").unwrap()
 }
 
+/// Internal and communication step (s).
+const STEP: f64 = 0.005;
+
 fn coarse(reuse_iterations: usize) -> SimulationConfig {
     let mut c = SimulationConfig {
         level: MeshLevel::Coarse,
         ..Default::default()
     };
+    c.solver.step_size = STEP;
     c.solver.reuse_iterations = reuse_iterations;
     c
 }
@@ -24,8 +32,8 @@ fn coarse(reuse_iterations: usize) -> SimulationConfig {
 #[test]
 fn reuse_changes_the_run_by_far_less_than_its_precision_and_factorises_less() {
     let case = u3l2();
-    let direct = run_case(&coarse(0), &case, COMMUNICATION_STEP).unwrap();
-    let reused = run_case(&coarse(10), &case, COMMUNICATION_STEP).unwrap();
+    let direct = run_case(&coarse(0), &case, STEP).unwrap();
+    let reused = run_case(&coarse(10), &case, STEP).unwrap();
     let (d, r) = (&direct.metrics, &reused.metrics);
     let diffs = [
         (d.upper_protrusion_mm - r.upper_protrusion_mm).abs(),
@@ -59,9 +67,9 @@ fn reuse_changes_the_run_by_far_less_than_its_precision_and_factorises_less() {
 fn drive(sim: &mut Simulation, case: &Case, t0: f64, n: usize) -> Vec<[u64; 5]> {
     (0..n)
         .map(|k| {
-            let t = t0 + k as f64 * COMMUNICATION_STEP;
+            let t = t0 + k as f64 * STEP;
             apply_inputs(sim, case, t);
-            sim.advance(COMMUNICATION_STEP).unwrap();
+            sim.advance(STEP).unwrap();
             let m = sim.metrics();
             [
                 m.upper_protrusion_mm.to_bits(),

@@ -13,10 +13,16 @@ use lipjaw::Vec3;
 use lipjaw::anatomy::AnatomyParams;
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::metrics::LipMetrics;
-use lipjaw::runner::{COMMUNICATION_STEP, apply_inputs};
+use lipjaw::runner::apply_inputs;
 use lipjaw::scene::{self, Profile};
 use lipjaw::simulation::{Simulation, lip_metrics};
 use std::collections::HashMap;
+
+/// Communication (and so internal) step of [`compare`] (s): the reference toolkit's 5 ms, at which
+/// the tolerances below were measured. At the default 25 ms steps the two models halve different
+/// steps and U3L2's Pu differs by 3.5e-3 mm at level 0, within the full model's own asymmetry
+/// (8.3e-3 mm; session 7); the large-step tests at the end cover those steps.
+const STEP: f64 = 0.005;
 
 /// Largest |half − full| over the run's communication points per metric (Pu, Pl, W, H, A, jaw;
 /// mm, mm²) and per node position (mm), and the full model's own largest asymmetry (a node
@@ -70,13 +76,13 @@ fn compare(n: u32, name: &str, level: MeshLevel, anatomy: AnatomyParams) -> ([f6
     let mut worst = [0.0f64; 6];
     let mut worst_x = 0.0f64;
     let mut asymmetry = 0.0f64;
-    let steps = (case.duration / COMMUNICATION_STEP).round() as usize;
+    let steps = (case.duration / STEP).round() as usize;
     for k in 0..steps {
-        let t = k as f64 * COMMUNICATION_STEP;
+        let t = k as f64 * STEP;
         apply_inputs(&mut full, &case, t);
         apply_inputs(&mut half, &case, t);
-        full.advance(COMMUNICATION_STEP).unwrap();
-        half.advance(COMMUNICATION_STEP).unwrap();
+        full.advance(STEP).unwrap();
+        half.advance(STEP).unwrap();
         let mut fm = full_metrics.compute(full.positions());
         fm.jaw_opening_mm = full.metrics().jaw_opening_mm;
         let hm = half.metrics();

@@ -42,8 +42,9 @@ pub const GENERATION_TOOL: &str = concat!("lipjaw-package-fmu ", env!("CARGO_PKG
 pub const DEFAULT_START_TIME: f64 = 0.0;
 /// DefaultExperiment: stop time (s), the paper's protocol length.
 pub const DEFAULT_STOP_TIME: f64 = 0.5;
-/// DefaultExperiment: communication step (s), equal to the default internal step.
-pub const DEFAULT_STEP_SIZE: f64 = 0.005;
+/// DefaultExperiment: communication step (s), equal to the default internal step (the library's
+/// [`lipjaw::runner::COMMUNICATION_STEP`]).
+pub const DEFAULT_STEP_SIZE: f64 = lipjaw::runner::COMMUNICATION_STEP;
 
 /// Log categories: (name, description). Errors are logged whatever is enabled.
 pub const LOG_CATEGORIES: &[(&str, &str)] = &[

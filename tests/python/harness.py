@@ -377,8 +377,13 @@ def all_finite(values: dict) -> bool:
     return all(math.isfinite(v) for v in values.values() if isinstance(v, float))
 
 
+#: Communication step of the FMI-semantics tests (state, lifecycle, bad input): the paper
+#: protocol's 5 ms, which they were written for; the FMU's default is lx.COMM_STEP (25 ms).
+SEMANTICS_STEP = 0.005
+
+
 def drive(inst: Instance, inputs: dict[str, list[tuple[float, float]]], t0: float, n: int,
-          h: float = 0.005) -> list[dict]:
+          h: float = SEMANTICS_STEP) -> list[dict]:
     """Runs ``n`` communication steps from ``t0`` like the runner: set inputs at t, step h.
 
     Asserts every step returns OK; returns the outputs after each step.

@@ -7,9 +7,9 @@ import math
 import pytest
 
 import lipjaw_experiments as lx
-from harness import ERROR, OK, WARNING, Instance, STATUS_NAMES, drive, same_bits
+from harness import ERROR, OK, SEMANTICS_STEP, WARNING, Instance, STATUS_NAMES, drive, same_bits
 
-H = lx.COMM_STEP
+H = SEMANTICS_STEP
 INPUTS = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
 TARGET = "OO.upper.D3"
 

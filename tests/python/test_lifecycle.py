@@ -13,9 +13,9 @@ import pytest
 
 import lipjaw_experiments as lx
 from harness import (DISCARD, ERROR, FATAL, OK, STATUS_NAMES, WARNING, Instance, drive,
-                     parse_start, run_isolated, same_bits)
+                     parse_start, run_isolated, same_bits, SEMANTICS_STEP)
 
-H = lx.COMM_STEP
+H = SEMANTICS_STEP
 RAMP = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
 
 

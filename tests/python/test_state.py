@@ -7,9 +7,9 @@ import re
 import pytest
 
 import lipjaw_experiments as lx
-from harness import ERROR, OK, Instance, drive, same_bits
+from harness import ERROR, OK, SEMANTICS_STEP, Instance, drive, same_bits
 
-H = lx.COMM_STEP
+H = SEMANTICS_STEP
 # Inputs that change over the continuation so that a stale input or time would show.
 INPUTS = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
 N0, N1 = 12, 12
