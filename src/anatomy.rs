@@ -120,6 +120,20 @@ pub struct AnatomyParams {
     /// opening, level 0); at 3 (level 1) H falls by 0.4 mm and the deep-largest order still
     /// breaks (ring 2: M 69.5 < S 70.8 mm²). Not adopted: the default stays 4.
     pub oo_loop_exponent: f64,
+    /// How many marginal OO rings (0–4, a whole number; dimensionless) have fibres that follow
+    /// the lip line instead of the canonical loop: between the mouth corners, the fibres of
+    /// those rings' elements run along the element's own rows as built (the rest opening's
+    /// lens, the bow, the arch); the outer rings and the corners keep the canonical loop's rule
+    /// (MODEL.md, [`crate::face::fibres`]). 0 is that rule everywhere. Default 1: the marginal
+    /// ring, the pars marginalis, which runs along the vermilion. Why: the canonical loop (a
+    /// superellipse through rings 2–3) leaves the ring-1 fibres nearly horizontal where the
+    /// margin curves down to the rest opening's ends (up to 15.5° off the margin at level 1),
+    /// so once the margins have flattened their tension has no closing component and
+    /// superficial ring 1 left a 1 mm slit (W 20.3 mm); along the lip line it closes the lips
+    /// with lip–lip contact, as in the paper (session 7's closure study: `lipjaw reproduce
+    /// --experiment 1 --anatomy ooLipLineRings=0|1`). Every ring (4) closes superficial ring 1
+    /// too and keeps the same findings but moves experiment 2 further from the paper.
+    pub oo_lip_line_rings: f64,
     /// Frontal-plane bow of the OO rings (mm): the grid rows above the lip opening arch upwards
     /// and those below it downwards by this much at the midline, falling as (1 − (2u/mouth
     /// width)²)² to zero at the mouth corners; the bow is reached over the first ring (the
@@ -256,6 +270,7 @@ impl Default for AnatomyParams {
             rest_opening_width_mm: 22.0,
             mandible_attachment_depth_mm: 17.0,
             oo_loop_exponent: 4.0,
+            oo_lip_line_rings: 1.0,
             oo_ring_bow_mm: 2.4,
             margin_teeth_gap_mm: 4.0,
             lip_margin_taper_mm: 0.0,
@@ -337,7 +352,8 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
 pub const OO_LOOP_EXPONENT_RANGE: (f64, f64) = (1.5, 10.0);
 
 impl AnatomyParams {
-    /// The defaults before the session-6 calibration (see the type's documentation): the
+    /// The defaults before the session-6 calibration (see the type's documentation), with the
+    /// canonical loop's fibres everywhere (`ooLipLineRings` 0, the rule before session 7): the
     /// anatomy on which the solver tests' contact scenarios were found and the accuracy and
     /// stability reports of session 5 were measured.
     pub fn before_calibration() -> Self {
@@ -353,6 +369,7 @@ impl AnatomyParams {
             upper_alveolar_setback_mm: 0.0,
             upper_lip_setback_mm: 0.0,
             margin_gap_extent_mm: 8.0,
+            oo_lip_line_rings: 0.0,
             ..Self::default()
         }
     }
@@ -378,6 +395,7 @@ impl AnatomyParams {
             "restOpeningWidth" => &mut self.rest_opening_width_mm,
             "mandibleAttachmentDepth" => &mut self.mandible_attachment_depth_mm,
             "ooLoopExponent" => &mut self.oo_loop_exponent,
+            "ooLipLineRings" => &mut self.oo_lip_line_rings,
             "ooRingBow" => &mut self.oo_ring_bow_mm,
             "marginTeethGap" => &mut self.margin_teeth_gap_mm,
             "lipMarginTaper" => &mut self.lip_margin_taper_mm,
@@ -411,6 +429,14 @@ impl AnatomyParams {
                     "a finite value in [{}, {}]",
                     OO_LOOP_EXPONENT_RANGE.0, OO_LOOP_EXPONENT_RANGE.1
                 ),
+            });
+        }
+        let n = self.oo_lip_line_rings;
+        if !(n.is_finite() && (0.0..=4.0).contains(&n) && n.fract() == 0.0) {
+            return Err(AnatomyError {
+                parameter: "ooLipLineRings",
+                value: n,
+                expected: "a whole number of rings from 0 to 4".into(),
             });
         }
         let rings = 4.0 * self.oo_ring_width_mm;

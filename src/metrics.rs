@@ -455,14 +455,35 @@ impl LipMetricsCalculator {
         self
     }
 
-    /// The mouth centre at positions `x`.
+    /// The mouth centre at positions `x`: x and z the mean of the margin pairs' midpoints, y the
+    /// midpoint between the upper lip's lowest and the lower lip's highest margin node of the
+    /// pairs (the lips' innermost points at the midline). The mean of the midpoints' heights,
+    /// the rule before session 7, can fall on the projection of a margin face that has rolled
+    /// in while a slit stays open next to it, and then reads "closed": superficial ring 1 at
+    /// activation 1.0 (a 0.52 mm slit), or with `restLipGap` 3.5 (0.32 mm; closure study). The
+    /// 19 cases of experiments 1–3 read the same either way at levels 0 and 1.
     pub fn centre(&self, x: &[Vec3]) -> Vec3 {
         let n = self.centre_pairs.len().max(1) as f64;
-        self.centre_pairs
+        let mut c = self
+            .centre_pairs
             .iter()
             .map(|&(u, l)| 0.5 * (x[u] + x[l]))
             .sum::<Vec3>()
-            / n
+            / n;
+        if !self.centre_pairs.is_empty() {
+            let lowest_upper = self
+                .centre_pairs
+                .iter()
+                .map(|&(u, _)| x[u].y)
+                .fold(f64::INFINITY, f64::min);
+            let highest_lower = self
+                .centre_pairs
+                .iter()
+                .map(|&(_, l)| x[l].y)
+                .fold(f64::NEG_INFINITY, f64::max);
+            c.y = 0.5 * (lowest_upper + highest_lower);
+        }
+        c
     }
 
     /// The opening's outline at positions `x` ([`frontal_opening_profile`]; the full face's, the
@@ -557,6 +578,39 @@ mod tests {
                 o.area_mm2
             );
         }
+    }
+
+    /// The centre lies between the lips' innermost margin points: with a deep margin pair rolled
+    /// far apart (its midpoint on the covered sheet below the slit), the mean of the pairs'
+    /// midpoints would read the open slit as closed.
+    #[test]
+    fn the_centre_is_between_the_innermost_margin_points() {
+        let (a, b, yc) = (10.0, 0.25, -0.05);
+        let (mut x, q) = sheet_with_hole(a, b);
+        for p in &mut x {
+            p.y += yc * 1e-3;
+        }
+        let n = x.len();
+        // Skin pair on the slit's edges, deep pair rolled apart (not in quads).
+        x.extend([0.2, -0.3, 0.5, -2.5].map(|y| Vec3::new(0.0, y * 1e-3, 0.0)));
+        let pairs = vec![(n, n + 1), (n + 2, n + 3)];
+        let calc = LipMetricsCalculator::new(&x, vec![n, n + 2], vec![n + 1, n + 3], pairs, &q);
+        assert!((calc.centre(&x).y * 1e3 - yc).abs() < 1e-12);
+        let m = calc.compute(&x);
+        assert!(
+            !m.closed && (m.opening_width_mm - 2.0 * a).abs() < 0.1,
+            "{m:?}"
+        );
+        // The old rule's centre, the mean of the midpoints (y = -0.525 mm), is on the sheet
+        // below the slit (the sheet reaches y = -0.675 mm): closed there.
+        let mean_y = 0.25 * (0.2 - 0.3 + 0.5 - 2.5) * 1e-3;
+        let old = frontal_opening(
+            &x,
+            &tris(&q),
+            Vec3::new(0.0, mean_y, 0.0),
+            &mut OpeningScratch::default(),
+        );
+        assert_eq!(old.area_mm2, 0.0);
     }
 
     /// The outline is the ellipse: every scan line's interval is ±b·√(1 − (x/a)²) (within the

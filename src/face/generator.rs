@@ -646,9 +646,26 @@ pub fn build_face_part(
         ..Default::default()
     };
     let report = MeshReport::of(&mesh, face_nodes);
-    let fibre = fibre_directions(&a, &element_oo, &element_param, |u, v, w| {
+    let mut fibre = fibre_directions(&a, &element_oo, &element_param, |u, v, w| {
         geo.mapped(u, v, v, w)
     });
+    // The marginal rings follow the lip line ([`AnatomyParams::oo_lip_line_rings`]): between
+    // the mouth corners, the fibres of their elements run along the element's own rows as
+    // built (the rest opening's lens, the bow, the arch), the mean of its four edges along the
+    // lip.
+    let lip_line_rings = a.oo_lip_line_rings as u8;
+    for (e, el) in mesh.elements.iter().enumerate() {
+        let Some(set) = element_oo[e] else { continue };
+        if set.ring > lip_line_rings || element_param[e].0.abs() > u0 {
+            continue;
+        }
+        let x = &mesh.nodes;
+        let along = (x[el[1]] - x[el[0]])
+            + (x[el[2]] - x[el[3]])
+            + (x[el[5]] - x[el[4]])
+            + (x[el[6]] - x[el[7]]);
+        fibre[e] = along.normalize();
+    }
     let upper_incisor = Vec3::new(0.0, e, 0.0) * 1e-3;
     let mut model = FaceModel {
         mesh,
@@ -917,6 +934,66 @@ mod tests {
         assert!(deep_checked >= 2);
         let e = Vec3::new(0.0, leaning.upper_incisor_edge_mm * 1e-3, 0.0);
         assert!(f1.teeth.gap(&e).0.abs() < 1e-12);
+    }
+
+    /// With `ooLipLineRings` = 1 the ring-1 fibres between the mouth corners run along the
+    /// element's rows (parallel to the margin, curving with the rest opening's lens), and every
+    /// other OO element keeps the canonical loop's fibre; with 0 all are the loop's. Where the
+    /// margin curves, the two differ.
+    #[test]
+    fn marginal_ring_fibres_follow_the_lip_line() {
+        let line = build_face(&AnatomyParams::default(), MeshLevel::Default).unwrap();
+        let lp = AnatomyParams {
+            oo_lip_line_rings: 0.0,
+            ..Default::default()
+        };
+        let loop_only = build_face(&lp, MeshLevel::Default).unwrap();
+        let (u0, x) = (0.5e-3 * lp.mouth_width_mm, &line.mesh.nodes);
+        let mut worst_angle = 0.0f64;
+        for (e, set) in line.element_oo.iter().enumerate() {
+            let Some(set) = set else { continue };
+            let el = &line.mesh.elements[e];
+            let centre = el.iter().map(|&n| x[n]).sum::<Vec3>() / 8.0;
+            if set.ring == 1 && centre.x.abs() < 0.6 * u0 {
+                // Across the rest opening and a little beyond (the corners' elements are
+                // sheared by the arch and the margin's clearance from the teeth): parallel to
+                // the element's edge on the margin side, one of its rows.
+                let edge = if set.half == LipHalf::Upper {
+                    x[el[1]] - x[el[0]]
+                } else {
+                    x[el[2]] - x[el[3]]
+                };
+                let c = line.fibre[e].dot(&edge.normalize()).abs();
+                assert!(
+                    c > 0.99,
+                    "element {e} {set} at {centre:?}: fibre {:?} vs margin edge {edge:?}",
+                    line.fibre[e]
+                );
+                let off = line.fibre[e].dot(&loop_only.fibre[e]).abs().min(1.0).acos();
+                worst_angle = worst_angle.max(off.to_degrees());
+            } else if set.ring > 1 {
+                assert_eq!(
+                    line.fibre[e], loop_only.fibre[e],
+                    "element {e} of ring {}",
+                    set.ring
+                );
+            }
+        }
+        eprintln!(
+            "ring 1: largest angle between the lip-line and the loop fibre {worst_angle:.1}°"
+        );
+        assert!(
+            worst_angle > 5.0,
+            "the lip line and the loop agree everywhere ({worst_angle}°)"
+        );
+        let bad = AnatomyParams {
+            oo_lip_line_rings: 1.5,
+            ..Default::default()
+        };
+        assert_eq!(
+            build_face(&bad, MeshLevel::Coarse).unwrap_err().parameter,
+            "ooLipLineRings"
+        );
     }
 
     #[test]
