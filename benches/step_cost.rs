@@ -8,14 +8,14 @@
 //!    on the paper's ramp (0 → 0.5 over 400 ms; a step input from rest to 0.5 inverts an element),
 //!    inputs set at every communication point as the runner does: first `WARMUP` communication steps
 //!    of 5 ms to leave the rest state, then `n` timed steps of 5 ms (`PAPER_STEP`, the reference
-//!    toolkit's; the default is 25 ms). Per step: the median wall time, and the stage split from the
+//!    toolkit's; the default is 10 ms). Per step: the median wall time, and the stage split from the
 //!    differences of [`StageCounters`] (assemble, factorise, solve, contact, metrics; "other" is the
 //!    remainder: Newton bookkeeping, state copies, checks) as means per step.
 //! 2. The whole experiment-2 `U3L2` run (500 ms, paper ramp) through
 //!    [`lipjaw::runner::run_case`] at level 0 (goal: under 0.5 s, faster than real time) and
 //!    level 1, the default (goal: at most 2 s): median of 3; at 5 ms steps (the paper's), at the
-//!    default 25 ms steps and with session 5's closed-loop setting (20 ms steps and communication
-//!    steps, one contact augmentation).
+//!    default 10 ms steps, at level 0 with 25 ms steps (the closed-loop setting) and with session
+//!    5's closed-loop setting (20 ms steps and communication steps, one contact augmentation).
 //! 3. Growth: least squares of ln(cost per step) against ln(DOFs) over the levels, cost ∝ DOFs^p.
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
@@ -28,7 +28,7 @@ use std::time::Instant;
 const WARMUP: usize = 3;
 
 /// The per-step cost is measured at the reference toolkit's 5 ms steps (one solve per step), so
-/// that it compares across sessions; the default step is [`COMMUNICATION_STEP`] (25 ms).
+/// that it compares across sessions; the default step is [`COMMUNICATION_STEP`] (10 ms).
 const PAPER_STEP: f64 = 0.005;
 
 fn median(v: &mut [f64]) -> f64 {
@@ -185,15 +185,16 @@ fn main() {
     // Whole runs: experiment 2, U3L2, 500 ms, at the coarsest and the default level.
     let case = u3l2();
     let reps = if quick { 1 } else { 3 };
-    // The paper's 5 ms steps; the default (25 ms steps and communication steps, plain rejection,
-    // session 7, chosen from the accuracy report's front; at level 0 the closed-loop setting);
-    // and session 5's closed-loop setting (20 ms with one contact augmentation), which follows
-    // another path on the calibrated anatomy.
+    // The paper's 5 ms steps; the default (10 ms steps and communication steps, plain
+    // rejection, session 7, chosen from the accuracy report's front); the closed-loop setting at
+    // level 0 (25 ms plain); and session 5's closed-loop setting (20 ms with one contact
+    // augmentation), which follows another path on the calibrated anatomy.
     for (level, goal, step, augmentations) in [
         (MeshLevel::Coarse, 0.5, PAPER_STEP, 0),
         (MeshLevel::Default, 2.0, PAPER_STEP, 0),
         (MeshLevel::Coarse, 0.5, COMMUNICATION_STEP, 0),
         (MeshLevel::Default, 2.0, COMMUNICATION_STEP, 0),
+        (MeshLevel::Coarse, 0.5, 0.025, 0),
         (MeshLevel::Coarse, 0.5, 0.02, 1),
         (MeshLevel::Default, 0.5, 0.02, 1),
     ] {

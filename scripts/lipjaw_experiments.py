@@ -2,7 +2,7 @@
 
 This mirrors ``src/scene.rs`` (``experiment``, ``Profile::paper_ramp``,
 ``EXPERIMENT3_OPENER_LEVELS``) and ``src/runner.rs`` (inputs set at every communication point to
-the profile's value at that time, then one 25 ms communication step, the default). It is the only place on the
+the profile's value at that time, then one 10 ms communication step, the default). It is the only place on the
 Python side that defines the experiments: the pytest suite and ``scripts/reproduce`` both import
 it, so the two can never disagree about what a case is.
 
@@ -21,7 +21,7 @@ from typing import Iterable
 
 #: Communication step of the runner and the FMU's DefaultExperiment (s): the default internal
 #: step (src/config.rs DEFAULT_STEP_SIZE, chosen from the accuracy report's front).
-COMM_STEP = 0.025
+COMM_STEP = 0.01
 #: Duration of every experiment run (s).
 DURATION = 0.5
 #: OO activation level of the protocol (50 kPa active fibre stress with sigma_max = 100 kPa).

@@ -53,7 +53,7 @@ ALL_METRICS = ("Pu", "Pl", "W", "H", "A", "jaw_opening")
 #: (experiment, case name) of the two fixed scenes.
 SCENES = {"U3L2": 2, "jaw16": 3}
 #: The library defaults (src/config.rs SolverSettings::default, MeshLevel::Default).
-DEFAULT = dict(level=1, step_ms=25.0, mode="LI", tol=1e-6)
+DEFAULT = dict(level=1, step_ms=10.0, mode="LI", tol=1e-6)
 
 
 @dataclasses.dataclass(frozen=True)
@@ -408,7 +408,7 @@ def figure(out, cases, rows) -> None:
         for r in rr:
             if r["is_default"]:
                 ax.loglog(r["wall_s"], max(r["err_ref_max_mm"], floor), "*", color="gold", ms=16, mec="k",
-                          label="default (L1 25 ms LI)", zorder=5)
+                          label="default (L1 10 ms LI)", zorder=5)
         ax.set_xlabel("wall time of the 500 ms run (s)")
         ax.set_ylabel("max |error| vs reference over lengths (mm)")
         ax.set_title(f"{case}: o L0, s L1, ^ L2, D L3; blue LI, green LI + 1 contact pass, red Newton",

@@ -23,14 +23,18 @@ pub enum MassKind {
 }
 
 /// The default internal step (s), chosen from the accuracy report's front
-/// (`docs/reports/accuracy.md`): at the default mesh level, 25 ms linearly implicit steps are
-/// the fastest level-1 runs and as accurate against the level-3 reference as any step down to
-/// 1 ms (U3L2 0.98 against 1.02 mm at 5 ms, jaw16 0.95 against 0.87 mm: the level's mesh error
-/// dominates), in a quarter (U3L2) to two thirds (jaw16) of the 5 ms run's time. Every case of
-/// experiments 1–3 at level 1 is within 0.2 mm (A 2.4 mm²) of its 5 ms run (`lipjaw reproduce
-/// --experiment 1|2|3 --step-ms 5|25 --comm-ms 5|25 --json`, session 7). The reference toolkit's
-/// 5 ms (one solve per 5 ms step) is `solver.stepSize` = 0.005.
-pub const DEFAULT_STEP_SIZE: f64 = 0.025;
+/// (`docs/reports/accuracy.md`, session 7): at the default mesh level, 10 ms linearly implicit
+/// steps are on the level's front of both scenes (error against the level-3 reference against
+/// wall time) and as accurate as any step down to 1 ms (U3L2 1.02 mm, jaw16 0.89 mm: the level's
+/// mesh error dominates). They take half the 5 ms run's solves and almost never halve (9
+/// halvings over the 19 cases of experiments 1–3 at level 1, all in experiment 3), where 25 ms
+/// steps, 20 % fewer solves, halved 219 times with the marginal ring's lip-line fibres and
+/// moved jaw16's error to 0.98 mm; at level 2 jaw16 takes 52 solves at 10 ms (43 s at 5 ms,
+/// 77 s and 84 halvings at 25 ms). Every case of experiments 1–3 at level 1 is within 0.2 mm
+/// (A 2.1 mm², D4) of its 5 ms run (`lipjaw reproduce --experiment 1|2|3 --step-ms 5|10|25
+/// --comm-ms 5|10|25 --json`). The reference toolkit's one solve per 5 ms step is
+/// `solver.stepSize` = 0.005.
+pub const DEFAULT_STEP_SIZE: f64 = 0.01;
 
 /// Time-integration and solver tunables.
 #[derive(Debug, Clone, Copy, PartialEq)]

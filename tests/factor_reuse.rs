@@ -3,7 +3,7 @@
 //! The run must be the direct solves' run to well under the metrics' precision, must factorise
 //! less, and a run continued from a saved state must repeat the original bit for bit.
 //!
-//! At the reference toolkit's 5 ms steps: at the default 25 ms steps consecutive tangents differ
+//! At the reference toolkit's 5 ms steps: at 25 ms steps consecutive tangents differ
 //! too much for the preconditioned iterations to converge and no solve reuses a factorisation
 //! (U3L2 at level 0: 0 of 20 solves, measured in session 7), so reuse stays off by default.
 

@@ -19,7 +19,7 @@ use lipjaw::simulation::{Simulation, lip_metrics};
 use std::collections::HashMap;
 
 /// Communication (and so internal) step of [`compare`] (s): the reference toolkit's 5 ms, at which
-/// the tolerances below were measured. At the default 25 ms steps the two models halve different
+/// the tolerances below were measured. At 25 ms steps the two models halve different
 /// steps and U3L2's Pu differs by 3.5e-3 mm at level 0, within the full model's own asymmetry
 /// (8.3e-3 mm; session 7); the large-step tests at the end cover those steps.
 const STEP: f64 = 0.005;

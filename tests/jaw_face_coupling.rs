@@ -112,7 +112,7 @@ fn openers_at_full_activation(anatomy: AnatomyParams) -> Result<(f64, f64, f64),
     let ramp = Profile::paper_ramp(1.0);
     let (mut widest, mut worst_dv, mut deepest) = (0.0f64, 0.0f64, 0.0f64);
     // 500 ms in the reference toolkit's 5 ms steps, at which the outcomes below were measured
-    // (at the default 25 ms steps the anatomy before the calibration is refused at 100 ms: the
+    // (at 25 ms steps the anatomy before the calibration is refused at 100 ms: the
     // upper teeth contact deepens 0.07 -> 0.18 mm in one step; session 7).
     const STEP: f64 = 0.005;
     for k in 0..100 {

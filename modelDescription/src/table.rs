@@ -1068,7 +1068,7 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some("ms"),
             Some(0.0),
             None,
-            "Largest internal time step (> 0); communication steps are split into steps no larger. The default suits mesh levels 0-1; at levels 2-3 use 0.005 (the dynamic jaw halves most 25 ms steps there)",
+            "Largest internal time step (> 0); communication steps are split into steps no larger",
         ),
         Parameter::FullNewton => flag(
             "solver.fullNewton",

@@ -226,7 +226,7 @@ fn header_capabilities_and_experiment() {
     }
     assert_eq!(p.experiment["startTime"].parse::<f64>().unwrap(), 0.0);
     assert_eq!(p.experiment["stopTime"].parse::<f64>().unwrap(), 0.5);
-    assert_eq!(p.experiment["stepSize"].parse::<f64>().unwrap(), 0.025);
+    assert_eq!(p.experiment["stepSize"].parse::<f64>().unwrap(), 0.01);
     let cats: Vec<_> = lipjaw_model_description::LOG_CATEGORIES
         .iter()
         .map(|c| c.0)

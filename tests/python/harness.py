@@ -378,7 +378,7 @@ def all_finite(values: dict) -> bool:
 
 
 #: Communication step of the FMI-semantics tests (state, lifecycle, bad input): the paper
-#: protocol's 5 ms, which they were written for; the FMU's default is lx.COMM_STEP (25 ms).
+#: protocol's 5 ms, which they were written for; the FMU's default is lx.COMM_STEP (10 ms).
 SEMANTICS_STEP = 0.005
 
 
