@@ -30,8 +30,8 @@ pub enum MassKind {
 /// halvings over the 19 cases of experiments 1–3 at level 1, all in experiment 3), where 25 ms
 /// steps, 20 % fewer solves, halved 219 times with the marginal ring's lip-line fibres and
 /// moved jaw16's error to 0.98 mm; at level 2 jaw16 takes 52 solves at 10 ms (43 s at 5 ms,
-/// 77 s and 84 halvings at 25 ms). Every case of experiments 1–3 at level 1 is within 0.2 mm
-/// (A 2.1 mm², D4) of its 5 ms run (`lipjaw reproduce --experiment 1|2|3 --step-ms 5|10|25
+/// 77 s and 84 halvings at 25 ms). Every case of experiments 1–3 at level 1 is within 0.18 mm
+/// (A 3.5 mm², jaw21) of its 5 ms run (`lipjaw reproduce --experiment 1|2|3 --step-ms 5|10|25
 /// --comm-ms 5|10|25 --json`). The reference toolkit's one solve per 5 ms step is
 /// `solver.stepSize` = 0.005.
 pub const DEFAULT_STEP_SIZE: f64 = 0.01;
