@@ -259,7 +259,7 @@ pub fn frontal_opening(
     centre: Vec3,
     scratch: &mut OpeningScratch,
 ) -> Opening {
-    opening_on_sides(x, triangles, centre, scratch, &[-1.0, 1.0])
+    opening_on_sides(x, triangles, centre, scratch, &[-1.0, 1.0], |_, _| {})
 }
 
 /// [`frontal_opening`] of a surface and its mirror image x → −x, given the x ≥ 0 half (the half
@@ -271,7 +271,7 @@ pub fn frontal_opening_mirrored(
     centre: Vec3,
     scratch: &mut OpeningScratch,
 ) -> Opening {
-    let o = opening_on_sides(x, triangles, centre, scratch, &[1.0]);
+    let o = opening_on_sides(x, triangles, centre, scratch, &[1.0], |_, _| {});
     Opening {
         width_mm: 2.0 * o.width_mm,
         height_mm: o.height_mm,
@@ -279,13 +279,15 @@ pub fn frontal_opening_mirrored(
     }
 }
 
-/// The opening scanned from the centre towards the sides `dirs` (−1, +1).
+/// The opening scanned from the centre towards the sides `dirs` (−1, +1); `record(x, gap)` sees
+/// every scan line's gap ([`scan_from`]).
 fn opening_on_sides(
     x: &[Vec3],
     triangles: &[[usize; 3]],
     centre: Vec3,
     scratch: &mut OpeningScratch,
     dirs: &[f64],
+    record: impl FnMut(f64, (f64, f64)),
 ) -> Opening {
     let cx = centre.x * 1e3;
     let cy = centre.y * 1e3;
@@ -298,7 +300,7 @@ fn opening_on_sides(
         cx,
         dirs,
         |xs, want| scratch.gap_at(xs, x_range, want),
-        |_, _| {},
+        record,
     )
 }
 
@@ -311,20 +313,10 @@ pub fn frontal_opening_profile(
     centre: Vec3,
     scratch: &mut OpeningScratch,
 ) -> Vec<(f64, f64, f64)> {
-    let cx = centre.x * 1e3;
-    let cy = centre.y * 1e3;
-    let x_range = scratch.prepare(x, triangles);
-    let Some(g0) = scratch.gap_at(cx, x_range, (cy, cy)) else {
-        return Vec::new();
-    };
-    let mut rows = vec![(cx, g0.0, g0.1)];
-    scan_from(
-        g0,
-        cx,
-        &[-1.0, 1.0],
-        |xs, want| scratch.gap_at(xs, x_range, want),
-        |xs, g| rows.push((xs, g.0, g.1)),
-    );
+    let mut rows = Vec::new();
+    opening_on_sides(x, triangles, centre, scratch, &[-1.0, 1.0], |xs, g| {
+        rows.push((xs, g.0, g.1))
+    });
     rows.sort_by(|a, b| a.0.total_cmp(&b.0));
     rows
 }
@@ -338,6 +330,7 @@ fn scan_from(
     mut gap_at: impl FnMut(f64, (f64, f64)) -> Option<(f64, f64)>,
     mut record: impl FnMut(f64, (f64, f64)),
 ) -> Opening {
+    record(cx, g0);
     let mut area = 0.0;
     let mut h_lo = g0.0;
     let mut h_hi = g0.1;
@@ -463,26 +456,18 @@ impl LipMetricsCalculator {
     /// activation 1.0 (a 0.52 mm slit), or with `restLipGap` 3.5 (0.32 mm; closure study). The
     /// 19 cases of experiments 1–3 read the same either way at levels 0 and 1.
     pub fn centre(&self, x: &[Vec3]) -> Vec3 {
-        let n = self.centre_pairs.len().max(1) as f64;
-        let mut c = self
-            .centre_pairs
-            .iter()
-            .map(|&(u, l)| 0.5 * (x[u] + x[l]))
-            .sum::<Vec3>()
-            / n;
-        if !self.centre_pairs.is_empty() {
-            let lowest_upper = self
-                .centre_pairs
-                .iter()
-                .map(|&(u, _)| x[u].y)
-                .fold(f64::INFINITY, f64::min);
-            let highest_lower = self
-                .centre_pairs
-                .iter()
-                .map(|&(_, l)| x[l].y)
-                .fold(f64::NEG_INFINITY, f64::max);
-            c.y = 0.5 * (lowest_upper + highest_lower);
+        if self.centre_pairs.is_empty() {
+            return Vec3::zeros();
         }
+        let (mut sum, mut lowest_upper, mut highest_lower) =
+            (Vec3::zeros(), f64::INFINITY, f64::NEG_INFINITY);
+        for &(u, l) in &self.centre_pairs {
+            sum += 0.5 * (x[u] + x[l]);
+            lowest_upper = lowest_upper.min(x[u].y);
+            highest_lower = highest_lower.max(x[l].y);
+        }
+        let mut c = sum / self.centre_pairs.len() as f64;
+        c.y = 0.5 * (lowest_upper + highest_lower);
         c
     }
 

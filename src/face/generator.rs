@@ -654,12 +654,12 @@ pub fn build_face_part(
     // built (the rest opening's lens, the bow, the arch), the mean of its four edges along the
     // lip.
     let lip_line_rings = a.oo_lip_line_rings as u8;
+    let x = &mesh.nodes;
     for (e, el) in mesh.elements.iter().enumerate() {
         let Some(set) = element_oo[e] else { continue };
         if set.ring > lip_line_rings || element_param[e].0.abs() > u0 {
             continue;
         }
-        let x = &mesh.nodes;
         let along = (x[el[1]] - x[el[0]])
             + (x[el[2]] - x[el[3]])
             + (x[el[5]] - x[el[4]])
