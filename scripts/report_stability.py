@@ -68,6 +68,13 @@ def cases(fmu_vars: dict) -> dict[str, dict]:
     short = {"inputs": {s: _ramp(0.5, 0.1, 0.2) for s in U3L2}, "plan": [(0.005, 40)]}
     for k in (1e4, 1e5, 1e6, 1e7, 1e8):
         C[f"bulkModulus={k:.0e}"] = {**paper, "params": {"material.bulkModulus": k}}
+    # The hard form of incompressibility (augmented Lagrangian): at the default kappa and at a
+    # kappa so low (4 c10) that the penalty alone lets elements lose volume.
+    C["volumeAugmentations=10"] = {**paper, "params": {"solver.volumeAugmentations": 10},
+                                   "note": "element pressure multipliers, |V/V0 - 1| <= 1e-3"}
+    C["bulkModulus=1e+04 volumeAugmentations=30"] = {
+        **paper, "params": {"material.bulkModulus": 1e4, "solver.volumeAugmentations": 30},
+        "note": "kappa = 4 c10 held incompressible by the multipliers"}
     for name in ("c10", "c20"):
         base = float(fmu_vars[f"material.{name}"].start)
         for f in (10, 100):

@@ -88,6 +88,18 @@ pub struct SolverSettings {
     /// is rejected and halved like one that inverts an element). Default 0.5: normal runs stay
     /// under 0.05 at the default κ; `f64::INFINITY` disables the check.
     pub max_volume_change: f64,
+    /// Augmented-Lagrangian enforcement of incompressibility (the "hard" form, as FEBio's
+    /// `laugon`): each element carries a pressure multiplier λ_e added to the penalty pressure,
+    /// p_e = λ_e + U'(Θ_e). A step whose largest |Θ − 1| ends above `volume_tolerance` sets
+    /// λ_e ← p_e in every element (an Uzawa update) and is solved again (linearly implicit: from
+    /// the step's start; full Newton: from the converged positions), up to this many times; the
+    /// multipliers persist from step to step (and in saved states), so the constraint is carried
+    /// rather than rebuilt. Default 0: the soft penalty form κ/2 (J − 1)² alone.
+    pub volume_augmentations: usize,
+    /// Target of the augmented-Lagrangian passes: largest element volume change |Θ − 1|
+    /// (default 1e-3). A step still above it after `volume_augmentations` passes is accepted
+    /// (the penalty form's own volume bound, `max_volume_change`, still applies).
+    pub volume_tolerance: f64,
     /// Reuse of the last factorisation: each later solve runs conjugate gradients preconditioned
     /// with it, up to this many iterations (at most [`MAX_REUSE_ITERATIONS`]), before factorising
     /// anew (0, the default: factorise at every solve). A solve that needed more than half the
@@ -147,6 +159,8 @@ impl Default for SolverSettings {
             max_penetration_increase: 1e-4,
             contact_augmentations: 0,
             max_volume_change: 0.5,
+            volume_augmentations: 0,
+            volume_tolerance: 1e-3,
             reuse_iterations: 0,
             reuse_tolerance: 1e-8,
         }

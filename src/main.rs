@@ -13,7 +13,7 @@ const USAGE: &str = "usage:
                    [--force-length] [--passive-unscaled] [--half-model|--full-model]
                    [--comm-ms X] [--max-penetration-mm X] [--max-penetration-increase-mm X]
                    [--max-volume-change X] [--reuse-iterations N] [--reuse-tolerance X]
-                   [--contact-augmentations N]
+                   [--contact-augmentations N] [--volume-augmentations N] [--volume-tolerance X]
                    [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
@@ -136,6 +136,9 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     sol.reuse_tolerance = parsed(args, "--reuse-tolerance")?.unwrap_or(sol.reuse_tolerance);
     sol.contact_augmentations =
         parsed(args, "--contact-augmentations")?.unwrap_or(sol.contact_augmentations);
+    sol.volume_augmentations =
+        parsed(args, "--volume-augmentations")?.unwrap_or(sol.volume_augmentations);
+    sol.volume_tolerance = parsed(args, "--volume-tolerance")?.unwrap_or(sol.volume_tolerance);
     sol.tolerance = parsed(args, "--tolerance")?.unwrap_or(sol.tolerance);
     // --anatomy name=value (names as in the FMU, e.g. restLipGap=3), repeatable.
     for (i, a) in args.iter().enumerate() {

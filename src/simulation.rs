@@ -640,6 +640,7 @@ impl Simulation {
             values.push(c.len() as f64);
             values.extend_from_slice(c);
         }
+        values.extend_from_slice(&s.volume_multipliers);
         SimState {
             time: s.time,
             values,
@@ -681,6 +682,7 @@ impl Simulation {
             }
             contributors.push(take(n)?);
         }
+        let volume_multipliers = take(template.volume_multipliers.len())?;
         if it.next().is_some() {
             return Err("state is longer than this model's".into());
         }
@@ -693,6 +695,7 @@ impl Simulation {
             prescribed,
             activations,
             contributors,
+            volume_multipliers,
         };
         self.built.model.restore_state(&s)?;
         self.oo_activation = st.oo_activation;

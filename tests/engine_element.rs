@@ -68,7 +68,7 @@ fn patch_test_homogeneous_deformation_is_reproduced() {
         assert!((f - f0).norm() < 1e-12, "F at Gauss point {g}: {f}");
     }
     let mut out = ElementOutput::default();
-    evaluate(&geom, &x, &TissueMaterial::default(), None, false, &mut out).unwrap();
+    passive_forces(&geom, &x, &mut out);
     assert!((out.theta - f0.determinant()).abs() < 1e-12);
 
     // Multi-element patch with a displaced interior node: under a homogeneous deformation the
@@ -81,15 +81,7 @@ fn patch_test_homogeneous_deformation_is_reproduced() {
         let xr: [Vec3; 8] = std::array::from_fn(|a| mesh.nodes[el[a]]);
         let geom = ElementGeometry::new(&xr).unwrap();
         let xc: [Vec3; 8] = std::array::from_fn(|a| f0 * xr[a]);
-        evaluate(
-            &geom,
-            &xc,
-            &TissueMaterial::default(),
-            None,
-            false,
-            &mut out,
-        )
-        .unwrap();
+        passive_forces(&geom, &xc, &mut out);
         for a in 0..8 {
             let fa = Vec3::new(out.force[3 * a], out.force[3 * a + 1], out.force[3 * a + 2]);
             scale = scale.max(fa.norm());
@@ -104,11 +96,26 @@ fn patch_test_homogeneous_deformation_is_reproduced() {
     );
 }
 
+/// Forces (no tangent) of the default passive tissue, no muscle, no volume multiplier.
+fn passive_forces(geom: &ElementGeometry, x: &[Vec3; 8], out: &mut ElementOutput) {
+    let tissue = TissueMaterial::default();
+    evaluate(geom, x, &tissue, None, 0.0, false, out).unwrap();
+}
+
 fn check_fd(tissue: &TissueMaterial, fibre: Option<&FibreState<'_>>, x: &[Vec3; 8]) {
+    check_fd_with_offset(tissue, fibre, 0.0, x);
+}
+
+fn check_fd_with_offset(
+    tissue: &TissueMaterial,
+    fibre: Option<&FibreState<'_>>,
+    lambda: f64,
+    x: &[Vec3; 8],
+) {
     let x0 = distorted_reference();
     let geom = ElementGeometry::new(&x0).unwrap();
     let mut out = ElementOutput::default();
-    evaluate(&geom, x, tissue, fibre, true, &mut out).unwrap();
+    evaluate(&geom, x, tissue, fibre, lambda, true, &mut out).unwrap();
     let h = 1e-9; // 1e-9 m on a 4 mm element
     let mut kmax = 0.0f64;
     for v in out.tangent.iter() {
@@ -123,8 +130,8 @@ fn check_fd(tissue: &TissueMaterial, fibre: Option<&FibreState<'_>>, x: &[Vec3; 
         let mut xm = *x;
         xp[a][i] += h;
         xm[a][i] -= h;
-        evaluate(&geom, &xp, tissue, fibre, false, &mut op).unwrap();
-        evaluate(&geom, &xm, tissue, fibre, false, &mut om).unwrap();
+        evaluate(&geom, &xp, tissue, fibre, lambda, false, &mut op).unwrap();
+        evaluate(&geom, &xm, tissue, fibre, lambda, false, &mut om).unwrap();
         // Energy → force.
         let fd_e = (op.energy - om.energy) / (2.0 * h);
         assert!(
@@ -185,8 +192,8 @@ fn the_dispatched_kernel_equals_the_baseline_kernel_bit_for_bit() {
     let tissue = TissueMaterial::default();
     for fibre in [None, Some(&fs)] {
         let (mut a, mut b) = (ElementOutput::default(), ElementOutput::default());
-        evaluate(&geom, &x, &tissue, fibre, true, &mut a).unwrap();
-        lipjaw::fem::hex8::evaluate_baseline(&geom, &x, &tissue, fibre, true, &mut b).unwrap();
+        evaluate(&geom, &x, &tissue, fibre, 0.0, true, &mut a).unwrap();
+        lipjaw::fem::hex8::evaluate_baseline(&geom, &x, &tissue, fibre, 0.0, true, &mut b).unwrap();
         let bits = |o: &ElementOutput| {
             let mut v: Vec<u64> = o
                 .force
@@ -230,6 +237,30 @@ fn tangent_and_force_match_finite_differences_on_distorted_element() {
     }
 }
 
+/// The augmented-Lagrangian multiplier λ of the volume constraint adds λ (Θ − 1) V to the element
+/// energy: force and tangent stay its exact derivatives (λ ∂v/∂x and λ ∂²v/∂x²), and a
+/// multiplier changes the force by exactly λ ∂v/∂x = λ (force at λ + 1 Pa − force at λ).
+#[test]
+fn the_volume_multiplier_enters_energy_force_and_tangent_consistently() {
+    for lambda in [-3.0e3, 2.5e4] {
+        for s in [0.2, 0.6] {
+            check_fd_with_offset(&TissueMaterial::default(), None, lambda, &deformed(s));
+        }
+    }
+    let geom = ElementGeometry::new(&distorted_reference()).unwrap();
+    let x = deformed(0.6);
+    let tissue = TissueMaterial::default();
+    let (mut a, mut b) = (ElementOutput::default(), ElementOutput::default());
+    evaluate(&geom, &x, &tissue, None, 0.0, false, &mut a).unwrap();
+    evaluate(&geom, &x, &tissue, None, 1.0e4, false, &mut b).unwrap();
+    assert_eq!(a.theta, b.theta);
+    let de = b.energy - a.energy;
+    assert!(
+        (de - 1.0e4 * (a.theta - 1.0) * geom.volume).abs() <= 1e-12 * a.energy.abs().max(1e-18),
+        "energy change {de}"
+    );
+}
+
 #[test]
 fn inverted_element_is_reported_with_its_gauss_point() {
     let x0 = distorted_reference();
@@ -237,7 +268,16 @@ fn inverted_element_is_reported_with_its_gauss_point() {
     let mut x = x0;
     x[6] = x0[0] - (x0[6] - x0[0]) * 0.5; // fold one corner through the element
     let mut out = ElementOutput::default();
-    let e = evaluate(&geom, &x, &TissueMaterial::default(), None, true, &mut out).unwrap_err();
+    let e = evaluate(
+        &geom,
+        &x,
+        &TissueMaterial::default(),
+        None,
+        0.0,
+        true,
+        &mut out,
+    )
+    .unwrap_err();
     assert!(matches!(e, ElementError::Inverted { .. }));
     // A mirrored (left-handed) reference element is rejected as a bad reference.
     let mut bad = x0;

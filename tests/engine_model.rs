@@ -3,7 +3,7 @@
 use lipjaw::config::{IntegrationMode, MassKind, SolverSettings};
 use lipjaw::fem::{
     ElementMaterial, ElementMuscle, ForceContributor, GradientSink, Model, ModelError, ModelSpec,
-    NodeConstraint, Regime, StepError,
+    NodeConstraint, Regime, StepError, StepReport,
 };
 use lipjaw::material::{MuscleMaterial, TissueMaterial};
 use lipjaw::mesh::HexMesh;
@@ -434,4 +434,117 @@ fn singular_system_gives_a_clear_error() {
         "{err}"
     );
     assert!(err.to_string().contains("singular"));
+}
+
+/// A compressible block (κ = 4 c10) squeezed by 20 % along x between its end faces (the far end
+/// moved in x only, sliding in y and z), stepped with 20 ms backward-Euler steps to rest.
+fn squeezed_block(kappa: f64, mode: IntegrationMode, augmentations: usize) -> Model {
+    let mut spec = block_spec([4, 2, 2]);
+    spec.materials = vec![
+        ElementMaterial {
+            tissue: TissueMaterial {
+                bulk_modulus: kappa,
+                ..Default::default()
+            },
+            muscle: None,
+        };
+        spec.mesh.elements.len()
+    ];
+    for (i, x) in spec.mesh.nodes.iter().enumerate() {
+        if x.x < 1e-12 {
+            spec.constraints[i] = NodeConstraint::Fixed;
+        } else if x.x > 0.01 - 1e-12 {
+            spec.constraints[i] = NodeConstraint::Dirichlet([true, false, false]);
+        }
+    }
+    spec.rayleigh_alpha = 19.0;
+    spec.settings.mode = mode;
+    spec.settings.tolerance = 1e-9;
+    spec.settings.volume_augmentations = augmentations;
+    spec.settings.volume_tolerance = 1e-4;
+    let mut m = Model::new(spec).unwrap();
+    let ends: Vec<usize> = (0..m.n_nodes())
+        .filter(|&i| m.rest_positions()[i].x > 0.01 - 1e-12)
+        .collect();
+    for &i in &ends {
+        let p = m.rest_positions()[i];
+        m.set_prescribed_position(i, Vec3::new(0.008, p.y, p.z))
+            .unwrap();
+    }
+    m
+}
+
+fn run_to_rest(m: &mut Model) -> StepReport {
+    let mut last = None;
+    for _ in 0..25 {
+        last = Some(m.step(0.02).unwrap());
+    }
+    last.unwrap()
+}
+
+/// The augmented-Lagrangian volume constraint: on a compressible block (κ = 4 c10, where the
+/// penalty alone lets the squeezed elements lose volume), the multiplier updates bring every
+/// element's |V/V₀ − 1| under the tolerance, in both integration modes, and the deformed shape
+/// approaches that of a nearly incompressible penalty (κ = 1e7 Pa, 4000 c10) — the hard constraint's
+/// solution; the plain penalty run with the same κ is much farther from it.
+#[test]
+fn augmented_lagrangian_enforces_the_volume_constraint() {
+    let mut stiff = squeezed_block(1e7, IntegrationMode::FullNewton, 0);
+    let r_stiff = run_to_rest(&mut stiff);
+    eprintln!("κ = 1e7: |V/V0 - 1| = {:.2e}", r_stiff.max_volume_change);
+    let distance = |m: &Model| {
+        m.positions()
+            .iter()
+            .zip(stiff.positions())
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max)
+    };
+    let mut soft = squeezed_block(1e4, IntegrationMode::FullNewton, 0);
+    let r_soft = run_to_rest(&mut soft);
+    assert!(
+        r_soft.max_volume_change > 0.02,
+        "the soft block keeps its volume: {}",
+        r_soft.max_volume_change
+    );
+    assert!(soft.volume_multipliers().iter().all(|&l| l == 0.0));
+    let d_soft = distance(&soft);
+    for mode in [
+        IntegrationMode::FullNewton,
+        IntegrationMode::LinearlyImplicit,
+    ] {
+        let mut hard = squeezed_block(1e4, mode, 50);
+        let r = run_to_rest(&mut hard);
+        assert!(
+            r.max_volume_change <= 1e-4,
+            "{mode:?}: |V/V0 - 1| = {}",
+            r.max_volume_change
+        );
+        assert!(hard.volume_multipliers().iter().any(|&l| l.abs() > 100.0));
+        let d = distance(&hard);
+        eprintln!(
+            "{mode:?}: |V/V0 - 1| = {:.2e}, {d:.2e} m from κ = 1e7 (soft {d_soft:.2e} m, |V/V0 - 1| = {:.2e})",
+            r.max_volume_change, r_soft.max_volume_change
+        );
+        assert!(
+            d < 0.01 * d_soft && d < 2e-6,
+            "{mode:?}: {d} m from the κ = 1e7 shape (soft: {d_soft} m)"
+        );
+    }
+}
+
+/// The multipliers are state: saved, restored, and a restored run continues bit for bit.
+#[test]
+fn volume_multipliers_are_saved_and_restored() {
+    let mut m = squeezed_block(1e4, IntegrationMode::LinearlyImplicit, 20);
+    for _ in 0..3 {
+        m.step(0.02).unwrap();
+    }
+    let s = m.save_state();
+    assert!(s.volume_multipliers.iter().any(|&l| l != 0.0));
+    m.step(0.02).unwrap();
+    let after = m.save_state();
+    m.restore_state(&s).unwrap();
+    assert_eq!(m.volume_multipliers(), &s.volume_multipliers[..]);
+    m.step(0.02).unwrap();
+    assert_eq!(m.save_state(), after);
 }

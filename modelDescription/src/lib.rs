@@ -173,7 +173,8 @@ pub fn config_from_values(
             | Parameter::StepSize
             | Parameter::MaxPenetration
             | Parameter::MaxPenetrationIncrease
-            | Parameter::MaxVolumeChange => strict(r > 0.0, "positive")?,
+            | Parameter::MaxVolumeChange
+            | Parameter::VolumeTolerance => strict(r > 0.0, "positive")?,
             Parameter::Tolerance | Parameter::ReuseTolerance => {
                 strict(r > 0.0 && r < 1.0, "in (0, 1)")?
             }

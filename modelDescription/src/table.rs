@@ -345,6 +345,10 @@ pub enum Parameter {
     ReuseIterations,
     /// `solver.reuseTolerance`.
     ReuseTolerance,
+    /// `solver.volumeAugmentations`.
+    VolumeAugmentations,
+    /// `solver.volumeTolerance`.
+    VolumeTolerance,
 }
 
 impl Parameter {
@@ -373,7 +377,7 @@ impl Parameter {
         Parameter::RayleighBeta,
     ];
     /// Solver block (3300 + position).
-    pub const SOLVER: [Parameter; 10] = [
+    pub const SOLVER: [Parameter; 12] = [
         Parameter::StepSize,
         Parameter::FullNewton,
         Parameter::Tolerance,
@@ -384,6 +388,8 @@ impl Parameter {
         Parameter::MaxPenetrationIncrease,
         Parameter::ReuseIterations,
         Parameter::ReuseTolerance,
+        Parameter::VolumeAugmentations,
+        Parameter::VolumeTolerance,
     ];
 
     /// The parameter's value in a configuration. `mesh.level` is the level's integer.
@@ -430,6 +436,10 @@ impl Parameter {
                 I(i32::try_from(c.solver.reuse_iterations).unwrap_or(i32::MAX))
             }
             Parameter::ReuseTolerance => R(c.solver.reuse_tolerance),
+            Parameter::VolumeAugmentations => {
+                I(i32::try_from(c.solver.volume_augmentations).unwrap_or(i32::MAX))
+            }
+            Parameter::VolumeTolerance => R(c.solver.volume_tolerance),
         }
     }
 
@@ -495,6 +505,11 @@ impl Parameter {
                     usize::try_from(i).map_err(|_| format!("iteration limit {i} is negative"))?
             }
             Parameter::ReuseTolerance => c.solver.reuse_tolerance = r,
+            Parameter::VolumeAugmentations => {
+                c.solver.volume_augmentations =
+                    usize::try_from(i).map_err(|_| format!("pass count {i} is negative"))?
+            }
+            Parameter::VolumeTolerance => c.solver.volume_tolerance = r,
         }
         Ok(())
     }
@@ -1133,6 +1148,20 @@ fn param_info(p: Parameter) -> ParamInfo {
             "solver.reuseTolerance",
             0.0,
             "Convergence of the reused-factorisation solves: preconditioned residual relative to the right-hand side's, in (0, 1)",
+        ),
+        Parameter::VolumeAugmentations => info(
+            "solver.volumeAugmentations",
+            None,
+            None,
+            None,
+            Some(0.0),
+            Some(100.0),
+            "Hard incompressibility by augmented Lagrangian: element pressure-multiplier updates and re-solves per step while the largest abs(V/V0 - 1) exceeds solver.volumeTolerance (0: the penalty form alone)",
+        ),
+        Parameter::VolumeTolerance => dimless(
+            "solver.volumeTolerance",
+            0.0,
+            "Target of solver.volumeAugmentations: largest element volume change abs(V/V0 - 1), > 0",
         ),
     }
 }

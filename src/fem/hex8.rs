@@ -169,6 +169,9 @@ impl Default for ElementOutput {
 /// Evaluates the Q1/P0 hex8 at current nodal positions `x` (m).
 ///
 /// `fibre`, when given, adds the muscle term with its reference direction and activation.
+/// `pressure_offset` λ (Pa) is the element's augmented-Lagrangian multiplier of the volume
+/// constraint: it adds λ (Θ − 1) to the volumetric energy density, so the element pressure is
+/// p = λ + U'(Θ) (0 for the plain penalty form; see `SolverSettings::volume_augmentations`).
 /// Fails with [`ElementError::Inverted`] when det F ≤ 0 at any Gauss point (the caller names the
 /// element).
 ///
@@ -180,6 +183,7 @@ pub fn evaluate(
     x: &[Vec3; 8],
     tissue: &TissueMaterial,
     fibre: Option<&FibreState<'_>>,
+    pressure_offset: f64,
     want_tangent: bool,
     out: &mut ElementOutput,
 ) -> Result<(), ElementError> {
@@ -188,10 +192,12 @@ pub fn evaluate(
         if std::arch::is_x86_feature_detected!("avx2") {
             // SAFETY: the CPU supports AVX2 (checked just above), the only requirement of a
             // `target_feature(enable = "avx2")` function.
-            return unsafe { evaluate_avx2(geom, x, tissue, fibre, want_tangent, out) };
+            return unsafe {
+                evaluate_avx2(geom, x, tissue, fibre, pressure_offset, want_tangent, out)
+            };
         }
     }
-    evaluate_baseline(geom, x, tissue, fibre, want_tangent, out)
+    evaluate_baseline(geom, x, tissue, fibre, pressure_offset, want_tangent, out)
 }
 
 /// [`evaluate`] compiled with AVX2 enabled.
@@ -202,10 +208,11 @@ unsafe fn evaluate_avx2(
     x: &[Vec3; 8],
     tissue: &TissueMaterial,
     fibre: Option<&FibreState<'_>>,
+    pressure_offset: f64,
     want_tangent: bool,
     out: &mut ElementOutput,
 ) -> Result<(), ElementError> {
-    evaluate_baseline(geom, x, tissue, fibre, want_tangent, out)
+    evaluate_baseline(geom, x, tissue, fibre, pressure_offset, want_tangent, out)
 }
 
 /// [`evaluate`] without the run-time dispatch: the kernel compiled for baseline x86-64 (a test
@@ -216,6 +223,7 @@ pub fn evaluate_baseline(
     x: &[Vec3; 8],
     tissue: &TissueMaterial,
     fibre: Option<&FibreState<'_>>,
+    pressure_offset: f64,
     want_tangent: bool,
     out: &mut ElementOutput,
 ) -> Result<(), ElementError> {
@@ -244,6 +252,11 @@ pub fn evaluate_baseline(
     let vol0 = geom.volume;
     let theta = v / vol0;
     let (u, p, dp) = tissue.volumetric(theta);
+    let (u, p) = if pressure_offset != 0.0 {
+        (u + pressure_offset * (theta - 1.0), p + pressure_offset)
+    } else {
+        (u, p)
+    };
 
     out.force = [0.0; 24];
     let mut dv = [0.0; 24];

@@ -72,6 +72,11 @@ impl Model {
         self.qd_start.copy_from_slice(&self.qd_n);
         let t_start = self.time;
         let saved: Vec<Vec<f64>> = self.contributors.iter().map(|c| c.state()).collect();
+        let saved_lambda = if self.settings.volume_augmentations > 0 {
+            self.volume_multipliers.clone()
+        } else {
+            Vec::new()
+        };
         let mut report = StepReport::default();
         match self.substep(h, 1.0 / h, 0.0, 0, &mut report) {
             Ok(()) => {
@@ -96,6 +101,9 @@ impl Model {
                 for (c, s) in self.contributors.iter_mut().zip(&saved) {
                     c.set_state(s);
                 }
+                if !saved_lambda.is_empty() {
+                    self.volume_multipliers.copy_from_slice(&saved_lambda);
+                }
                 self.update_attached();
                 Err(e)
             }
@@ -114,6 +122,11 @@ impl Model {
     ) -> Result<(), StepError> {
         let theta1 = theta0 + h * inv_total;
         let saved: Vec<Vec<f64>> = self.contributors.iter().map(|c| c.state()).collect();
+        let saved_lambda = if self.settings.volume_augmentations > 0 {
+            self.volume_multipliers.clone()
+        } else {
+            Vec::new()
+        };
         match self.attempt(h, theta1.min(1.0), report) {
             Ok(()) => {
                 report.steps += 1;
@@ -125,6 +138,9 @@ impl Model {
                 self.q.copy_from_slice(&self.q_n);
                 for (c, s) in self.contributors.iter_mut().zip(&saved) {
                     c.set_state(s);
+                }
+                if !saved_lambda.is_empty() {
+                    self.volume_multipliers.copy_from_slice(&saved_lambda);
                 }
                 self.update_attached();
                 if depth >= self.settings.max_substep_depth || matches!(e, StepError::Input { .. })
@@ -180,6 +196,7 @@ impl Model {
                 // Lagrangian) and solve the same step again from its start, up to
                 // `contact_augmentations` times, before rejecting it.
                 let mut pass = 0;
+                let mut volume_pass = 0;
                 // The contact points' depths at the step's start, for the increase bound.
                 let start: Vec<Vec<f64>> = if self.settings.max_penetration_increase.is_finite() {
                     let x_n = &self.x_n;
@@ -214,7 +231,19 @@ impl Model {
                         &start,
                         self.settings.max_penetration_increase,
                     ) {
-                        Ok(()) => break,
+                        Ok(()) => {
+                            // Augmented-Lagrangian volume constraint: update the element
+                            // pressures at the trial positions and solve the step again.
+                            if volume_pass < self.settings.volume_augmentations
+                                && max_dv > self.settings.volume_tolerance
+                            {
+                                volume_pass += 1;
+                                self.augment_volume_multipliers();
+                                self.restart_attempt(theta);
+                                continue;
+                            }
+                            break;
+                        }
                         Err(e) if pass >= self.settings.contact_augmentations => return Err(e),
                         Err(_) => {
                             pass += 1;
@@ -228,7 +257,18 @@ impl Model {
                 report.relative_residual = 0.0;
             }
             IntegrationMode::FullNewton => {
-                report.relative_residual = self.newton(regime, report)?;
+                report.relative_residual = self.newton(regime, report, true)?;
+                // Augmented-Lagrangian volume constraint: update the element pressures at the
+                // converged positions and iterate again from there.
+                for _ in 0..self.settings.volume_augmentations {
+                    let (_, max_dv) = self.check_inversion()?;
+                    if max_dv <= self.settings.volume_tolerance {
+                        break;
+                    }
+                    self.augment_volume_multipliers();
+                    // The damping's K⁰ stays the one captured at the step's first iterate.
+                    report.relative_residual = self.newton(regime, report, false)?;
+                }
             }
         }
         // Accept.
@@ -266,15 +306,18 @@ impl Model {
         dx.max(dq)
     }
 
-    /// Newton with backtracking line search from the current x, q. Returns ‖R‖/‖R₀‖.
+    /// Newton with backtracking line search from the current x, q. Returns ‖R‖/‖R₀‖. `capture`:
+    /// the first assembly captures the damping's tangent K⁰ (false when iterating again within
+    /// the same step, after an augmented-Lagrangian update).
     pub(crate) fn newton(
         &mut self,
         regime: Regime,
         report: &mut StepReport,
+        capture: bool,
     ) -> Result<f64, StepError> {
         let tol = self.settings.tolerance;
         let floor = 1e-12 * self.force_scale.max(f64::MIN_POSITIVE);
-        self.assemble(regime, true, true)?;
+        self.assemble(regime, true, capture)?;
         let r0 = self.residual_norm();
         let mut rn = r0;
         if r0 <= floor {
@@ -367,7 +410,7 @@ impl Model {
                     self.apply_prescribed(1.0, None);
                     self.update_attached();
                 }
-                self.newton(Regime::Static, &mut report)
+                self.newton(Regime::Static, &mut report, true)
             });
             match result {
                 Ok(rel) => {
@@ -406,6 +449,25 @@ impl Model {
                     }
                 }
             }
+        }
+        // Augmented-Lagrangian volume constraint at the final load level; a pass that fails
+        // leaves the last equilibrium (and its multipliers) in place.
+        for _ in 0..self.settings.volume_augmentations {
+            let (_, max_dv) = self.check_inversion()?;
+            if max_dv <= self.settings.volume_tolerance {
+                break;
+            }
+            let lambda = self.volume_multipliers.clone();
+            self.augment_volume_multipliers();
+            if let Err(e) = self.newton(Regime::Static, &mut report, true) {
+                self.volume_multipliers = lambda;
+                self.x.copy_from_slice(&self.x_n);
+                self.q.copy_from_slice(&self.q_n);
+                self.update_attached();
+                return Err(e);
+            }
+            self.x_n.copy_from_slice(&self.x);
+            self.q_n.copy_from_slice(&self.q);
         }
         let (min_det, max_dv) = self.check_inversion()?;
         report.min_det_f = min_det;

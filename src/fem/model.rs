@@ -226,6 +226,9 @@ pub struct ModelState {
     pub activations: Vec<f64>,
     /// Each contributor's [`ForceContributor::state`].
     pub contributors: Vec<Vec<f64>>,
+    /// Per-element pressure multipliers of the augmented-Lagrangian volume constraint (Pa; all
+    /// zero unless `SolverSettings::volume_augmentations` > 0).
+    pub volume_multipliers: Vec<f64>,
 }
 
 /// What one step or static solve did.
@@ -311,6 +314,8 @@ pub struct Model {
     pub(crate) prescribed: Vec<Vec3>,
     pub(crate) external: Vec<Vec3>,
     pub(crate) activations: Vec<f64>,
+    /// Per-element pressure multipliers λ_e (Pa) of the augmented-Lagrangian volume constraint.
+    pub(crate) volume_multipliers: Vec<f64>,
     // Diagnostics of the last assembly.
     pub(crate) energy: f64,
     pub(crate) max_volume_change: f64,
@@ -715,6 +720,7 @@ impl Model {
             prescribed: x0,
             external: vec![Vec3::zeros(); nn],
             activations: vec![0.0; n_activations],
+            volume_multipliers: vec![0.0; ne],
             energy: 0.0,
             max_volume_change: 0.0,
             min_det_f: 1.0,
@@ -1004,6 +1010,7 @@ impl Model {
             prescribed: self.prescribed.clone(),
             activations: self.activations.clone(),
             contributors: self.contributors.iter().map(|c| c.state()).collect(),
+            volume_multipliers: self.volume_multipliers.clone(),
         }
     }
 
@@ -1016,6 +1023,7 @@ impl Model {
             || s.prescribed.len() != self.x.len()
             || s.activations.len() != self.activations.len()
             || s.contributors.len() != self.contributors.len()
+            || s.volume_multipliers.len() != self.volume_multipliers.len()
         {
             return Err("state does not match this model's dimensions".into());
         }
@@ -1028,6 +1036,8 @@ impl Model {
         self.qd_n.copy_from_slice(&s.body_qdot);
         self.prescribed.copy_from_slice(&s.prescribed);
         self.activations.copy_from_slice(&s.activations);
+        self.volume_multipliers
+            .copy_from_slice(&s.volume_multipliers);
         for (c, st) in self.contributors.iter_mut().zip(&s.contributors) {
             c.set_state(st);
         }
@@ -1183,6 +1193,7 @@ impl Model {
             &xe,
             &m.tissue,
             fibre.as_ref(),
+            self.volume_multipliers[e],
             want_tangent,
             out,
         )
@@ -1599,6 +1610,35 @@ impl Model {
             v += g.wdet[gp] * d;
         }
         (min_det, (v / g.volume - 1.0).abs())
+    }
+}
+
+impl Model {
+    /// The per-element pressure multipliers λ_e (Pa) of the augmented-Lagrangian volume
+    /// constraint.
+    pub fn volume_multipliers(&self) -> &[f64] {
+        &self.volume_multipliers
+    }
+
+    /// One Uzawa update of the volume constraint at the current positions: λ_e ← λ_e + U'(Θ_e),
+    /// the element's whole pressure. Elements whose Θ is not finite keep their multiplier (the
+    /// step is rejected anyway).
+    pub(crate) fn augment_volume_multipliers(&mut self) {
+        for e in 0..self.elements.len() {
+            let (el, g) = (&self.elements[e], &self.geometry[e]);
+            let mut v = 0.0;
+            for gp in 0..8 {
+                let mut f = Mat3::zeros();
+                for a in 0..8 {
+                    f += self.x[el[a]] * g.grad[gp][a].transpose();
+                }
+                v += g.wdet[gp] * f.determinant();
+            }
+            let theta = v / g.volume;
+            if theta > 0.0 && theta.is_finite() {
+                self.volume_multipliers[e] += self.materials[e].tissue.volumetric(theta).1;
+            }
+        }
     }
 }
 

@@ -12,7 +12,7 @@ import math
 import pytest
 
 import lipjaw_experiments as lx
-from harness import DISCARD, ERROR, LAST_SUCCESSFUL_TIME, OK, TERMINATED, STATUS_NAMES, Instance, same_bits
+from harness import DISCARD, ERROR, LAST_SUCCESSFUL_TIME, OK, TERMINATED, STATUS_NAMES, Instance, drive, same_bits
 
 H = lx.COMM_STEP
 
@@ -222,3 +222,40 @@ def test_25_ms_steps_at_the_coarse_level(fmu, scene):
         assert abs(a[k] - b[k]) < tol, (k, a[k], b[k])
     if "jaw_opening" in b:
         assert abs(a["jaw_opening"] - b["jaw_opening"]) < 0.2
+
+
+VOLUME_TOLERANCE = 1e-3
+
+
+def test_hard_incompressibility_by_augmented_lagrangian(fmu, level):
+    """solver.volumeAugmentations: the element pressure multipliers hold every element's
+    |V/V0 - 1| at solver.volumeTolerance, where the penalty form alone (the default, kappa = 1e6
+    Pa) lets it reach several times that; the lip metrics move by much less than the paper's
+    resolution (the default penalty is nearly incompressible already); the multipliers are part
+    of the FMU state (a restored state continues bit for bit)."""
+    inputs = {s: [(0.0, 0.0), (0.4, 0.5), (0.5, 0.5)] for s in lx.upper_lower_all_layers(3, 2)}
+    n = 30  # 0.3 s of the paper ramp
+    runs = {}
+    for aug in (0, 10):
+        with Instance(fmu) as inst:
+            inst.initialize({lx.MESH_LEVEL_PARAM: level, "solver.volumeAugmentations": aug,
+                             "solver.volumeTolerance": VOLUME_TOLERANCE})
+            hist = drive(inst, inputs, 0.0, n - 2, H)
+            if aug:
+                st, saved = inst.get_state()
+                assert st == OK
+            hist += drive(inst, inputs, (n - 2) * H, 2, H)
+            if aug:
+                assert inst.set_state(saved) == OK
+                again = drive(inst, inputs, (n - 2) * H, 2, H)
+                assert same_bits(again, hist[-2:]), "a restored state must continue bit for bit"
+                inst.free_state(saved)
+            runs[aug] = hist
+    soft = max(o["diagnostics.maxVolumeChange"] for o in runs[0])
+    hard = max(o["diagnostics.maxVolumeChange"] for o in runs[10])
+    assert soft > 2 * VOLUME_TOLERANCE, f"the penalty form alone keeps |V/V0 - 1| at {soft}"
+    assert hard <= VOLUME_TOLERANCE * (1 + 1e-9), f"augmented: |V/V0 - 1| = {hard}"
+    for m in ("Pu", "Pl", "W", "H"):
+        out = lx.METRIC_OUTPUTS[m]
+        d = abs(runs[10][-1][out] - runs[0][-1][out])
+        assert d < 0.3, f"{m}: hard and penalty forms differ by {d} mm"
