@@ -48,11 +48,12 @@ N_FINDINGS = 12
 FAILED = 10.0
 
 #: Default free parameters and boxes (mm): the rest opening, the rings' geometry, the margin,
-#: the incisor edge, the arch and the lip heights. The subject's measured dimensions (mouth
+#: the incisor edge, the arch, the lip heights and the upper lip's lean (session 8; session 6's
+#: fit had the opening width in [20, 40] and no lean). The subject's measured dimensions (mouth
 #: width, lip thicknesses, overbite, overjet) are left at their values.
 DEFAULT_PARAMS = {
     "restLipGap": (2.0, 5.0),
-    "restOpeningWidth": (20.0, 40.0),
+    "restOpeningWidth": (12.0, 40.0),
     "ooRingWidth": (3.0, 5.0),
     "ooRingBow": (0.0, 4.0),
     "marginTeethGap": (0.0, 6.0),
@@ -61,6 +62,7 @@ DEFAULT_PARAMS = {
     "archRadius": (35.0, 60.0),
     "upperLipHeight": (15.0, 20.0),
     "lowerLipHeight": (15.0, 20.0),
+    "upperLipSetback": (0.0, 4.0),
 }
 
 

@@ -27,7 +27,7 @@ DURATION = 0.5
 #: OO activation level of the protocol (50 kPa active fibre stress with sigma_max = 100 kPa).
 OO_LEVEL = 0.5
 #: Experiment 3: (target jaw opening in mm, opener activation level), as in src/scene.rs.
-EXPERIMENT3_OPENER_LEVELS = [(10.0, 0.06640625), (16.0, 0.12109375), (21.0, 0.1796875)]
+EXPERIMENT3_OPENER_LEVELS = [(10.0, 0.06640625), (16.0, 0.125), (21.0, 0.1875)]
 #: The jaw openers of experiment 3.
 JAW_OPENERS = ("jaw.anteriorDigastric", "jaw.inferiorLateralPterygoid")
 #: All jaw muscle inputs, FMU order.

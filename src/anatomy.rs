@@ -22,13 +22,24 @@ use std::fmt;
 /// (mouth width, lip thicknesses, overbite, overjet, tissue thickness) keep their values. The
 /// values before it: gap 4, opening width 30, ring width 4, bow 2, extent 8, incisor edge −1.5,
 /// arch radius 45, lip heights 17 and 17, setbacks 0.
+///
+/// **Recalibration (session 8)**, after the marginal ring's lip-line fibres
+/// (`oo_lip_line_rings`) and the new mouth centre had moved the optimum: the same compass
+/// search at mesh level 1 (the default level, so no level transfer), over the ten parameters
+/// plus `upper_lip_setback_mm` [0, 4], with `restOpeningWidth` in [12, 40] and 30 per failing
+/// finding in the cost (`scripts/calibrate-anatomy --level 1 --iterations 3 --findings-weight
+/// 30 --param …`: 61 evaluations, about 20 minutes on two cores). Cost 354 → 297, the same
+/// findings; it moved `rest_lip_gap_mm` 4.15 → 3.85, `rest_opening_width_mm` 22 → 19.2,
+/// `margin_gap_extent_mm` 8.8 → 6.4, `upper_incisor_edge_mm` −1.8 → −2.4, `arch_radius_mm`
+/// 52.5 → 57.5, `lower_lip_height_mm` 18.5 → 19 and `upper_lip_setback_mm` 2 → 1.6 (the
+/// alveolar setback stays 2). README, "Least-squares calibration of the free anatomy".
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AnatomyParams {
     /// Mouth width, corner to corner, measured along the dental arch (reference ≈ 52).
     pub mouth_width_mm: f64,
-    /// Vertical gap between the lips at the midline at rest (lips slightly apart). Default 4.15
-    /// since session 6 (the least-squares fit's 3.7 raised so that upper 3 + lower 2 keeps its
-    /// rounding area; see the type's documentation); 4 before, at the upper end of the normal
+    /// Vertical gap between the lips at the midline at rest (lips slightly apart). Default 3.85
+    /// since session 8 (the level-1 refit, see the type's documentation); 4.15 in session 6 (the
+    /// least-squares fit's 3.7 raised so that upper 3 + lower 2 kept its rounding area); 4 before, at the upper end of the normal
     /// resting interlabial gap, calibrated together with `rest_opening_width_mm` (see there).
     pub rest_lip_gap_mm: f64,
     /// Upper lip height: lip opening to nose base (reference 15–20).
@@ -84,7 +95,8 @@ pub struct AnatomyParams {
     /// experiment 1 H 1.06 → 1.16), but superficial ring 1 no longer closes the lips (S1: A 0 →
     /// 15.6 mm², W 23.8 mm) and the deep layer's growing width rests on a 0.16 mm step; 22 and
     /// 20 mm lose "deep W, H, A grow with ring" (W RMS 12.3 / 10.0 mm). So 30 mm stayed then.
-    /// Session 6: 22 mm, from the joint least-squares fit (see the type's documentation).
+    /// Session 6: 22 mm, from the joint least-squares fit; session 8: 19.2 mm, the level-1 refit
+    /// (see the type's documentation).
     pub rest_opening_width_mm: f64,
     /// Depth below the lip opening from which the deep surface of the lower face is attached to
     /// the mandible (the chin); above it the lower lip and the mentalis region are loose tissue
@@ -199,7 +211,8 @@ pub struct AnatomyParams {
     /// protrusion did not grow with ring. With the lip leaning forward the protrusion is that of
     /// the vermilion, as in a profile photograph or the reference's lip-point measure.
     ///
-    /// Default 2 since session 6 (with `upper_alveolar_setback_mm` 2), together with the
+    /// Default 1.6 since the session-8 refit (the type's documentation); `upper_alveolar_setback_mm`
+    /// stays 2. Default 2 in session 6 (with `upper_alveolar_setback_mm` 2), together with the
     /// least-squares fit of the other free parameters (see the type's documentation): on that
     /// anatomy the fast ramp below completes (U3L2 0 → 0.5 in 100 ms: OK at levels 0 and 1, 3
     /// and 6 sub-steps). The history:
@@ -234,8 +247,8 @@ pub struct AnatomyParams {
     /// the rounding range at 2 mm (A 31.7 mm²).
     pub lower_lip_setback_mm: f64,
     /// Height of the margin region (mm of grid height from the slit) over which
-    /// `margin_teeth_gap_mm` and `lip_margin_taper_mm` fall linearly to zero. Default 8.8 since
-    /// the session-6 fit; before it 8 (two rings of the then 4 mm width, the model before; until
+    /// `margin_teeth_gap_mm` and `lip_margin_taper_mm` fall linearly to zero. Default 6.4 since
+    /// the session-8 refit, 8.8 after the session-6 fit; before it 8 (two rings of the then 4 mm width, the model before; until
     /// this parameter the extent was always two ring widths).
     ///
     /// Measured, not adopted: at 4 mm (the clearance under ring 1 only) the deep ring 2 no
@@ -253,21 +266,21 @@ impl Default for AnatomyParams {
     fn default() -> Self {
         Self {
             mouth_width_mm: 52.0,
-            rest_lip_gap_mm: 4.15,
+            rest_lip_gap_mm: 3.85,
             upper_lip_height_mm: 20.0,
-            lower_lip_height_mm: 18.5,
+            lower_lip_height_mm: 19.0,
             upper_lip_thickness_mm: 11.0,
             lower_lip_thickness_mm: 13.0,
             tissue_thickness_mm: 10.0,
-            arch_radius_mm: 52.5,
-            upper_incisor_edge_mm: -1.8,
+            arch_radius_mm: 57.5,
+            upper_incisor_edge_mm: -2.4,
             overbite_mm: 3.4,
             overjet_mm: 5.0,
             oo_ring_width_mm: 4.2,
             face_half_width_mm: 65.0,
             face_top_mm: 25.0,
             face_bottom_mm: 30.0,
-            rest_opening_width_mm: 22.0,
+            rest_opening_width_mm: 19.2,
             mandible_attachment_depth_mm: 17.0,
             oo_loop_exponent: 4.0,
             oo_lip_line_rings: 1.0,
@@ -275,9 +288,9 @@ impl Default for AnatomyParams {
             margin_teeth_gap_mm: 4.0,
             lip_margin_taper_mm: 0.0,
             upper_alveolar_setback_mm: 2.0,
-            upper_lip_setback_mm: 2.0,
+            upper_lip_setback_mm: 1.6,
             lower_lip_setback_mm: 0.0,
-            margin_gap_extent_mm: 8.8,
+            margin_gap_extent_mm: 6.4,
         }
     }
 }

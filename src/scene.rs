@@ -314,14 +314,15 @@ pub struct Case {
 /// pterygoid together), found by calibration so that the jaw opens by about 10, 16 and 21 mm with
 /// the face attached: `lipjaw calibrate-jaw` bisects the opener activation in the experiment-3
 /// scene (OO upper 3 + lower 2 at 0.5, default mesh level) until the opening at 500 ms is within
-/// 0.25 mm of the target (measured 10.09, 16.00 and 20.98 mm). Recalibrated when the jaw opening
+/// 0.25 mm of the target (measured 9.85, 15.99 and 21.09 mm on the session-8 anatomy; session 6's
+/// levels 0.06640625/0.12109375/0.1796875 gave 10.09, 16.00 and 20.98 mm). Recalibrated when the jaw opening
 /// became the lower incisor's displacement ([`crate::jaw::Mandible::opening_mm`]; the old
 /// measure, the change of the incisor distance, needed 0.140625/0.21875/0.359375, which lowered
 /// the incisors by 18.8/24/30 mm), and again for the calibrated anatomy of session 6 (before it
 /// 0.05859375/0.11328125/0.171875). The reference reached 10 mm at 10 % and 16 mm at 20 %
 /// (MODEL.md), a ratio of 2 between the two levels; ours is 1.82.
 pub const EXPERIMENT3_OPENER_LEVELS: [(f64, f64); 3] =
-    [(10.0, 0.06640625), (16.0, 0.12109375), (21.0, 0.1796875)];
+    [(10.0, 0.06640625), (16.0, 0.125), (21.0, 0.1875)];
 
 /// An experiment's cases.
 pub fn experiment(n: u32) -> Option<Vec<Case>> {

@@ -24,7 +24,7 @@ def test_paper_cells_are_the_sixteen_cases_of_tables_1_and_2():
 
 def test_model_defaults_are_the_anatomy_start_values(fmu):
     d = ca.model_defaults(fmu.dir / "modelDescription.xml")
-    assert d["restOpeningWidth"] == 22.0 and d["overjet"] == 5.0
+    assert d["restOpeningWidth"] == 19.2 and d["overjet"] == 5.0
     assert set(ca.DEFAULT_PARAMS) <= set(d)
     for name, (lo, hi) in ca.DEFAULT_PARAMS.items():
         assert lo <= d[name] <= hi, name

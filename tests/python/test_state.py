@@ -124,22 +124,27 @@ def test_state_of_another_mesh_level(fmu):
 
 
 def test_state_restores_bit_for_bit_in_the_closed_loop_setting(fmu):
-    """20 ms steps with one contact augmentation (session 5's closed-loop setting): the
-    multiplier passes change the contact state within steps, so a restored state must carry the
-    multipliers; the continuation after fmi2SetFMUstate equals the original bit for bit."""
+    """20 ms steps with one contact augmentation (session 5's closed-loop setting) in experiment
+    3's jaw16: the multiplier passes change the contact state within steps, so a restored state
+    must carry the multipliers; the continuation after fmi2SetFMUstate equals the original bit
+    for bit. (Until session 8 this ran U3L2 with the jaw at rest; on the session-8 anatomy no
+    20 ms step of U3L2 takes a pass, while jaw16's lower lip on the moving lower teeth does.)"""
     h = 0.02
-    params = {lx.MESH_LEVEL_PARAM: 0, "solver.stepSize": h, "solver.contactAugmentations": 1}
+    params = {lx.MESH_LEVEL_PARAM: 0, lx.SCENE_JAW_PARAM: True, "solver.stepSize": h,
+              "solver.contactAugmentations": 1}
+    openers = dict(lx.EXPERIMENT3_OPENER_LEVELS)[16.0]
+    inputs = {**INPUTS, **{m: lx.paper_ramp(openers) for m in lx.JAW_OPENERS}}
     with Instance(fmu, logging_on=True) as inst:
         inst.initialize(params)
-        drive(inst, INPUTS, 0.0, 5, h)
+        drive(inst, inputs, 0.0, 5, h)
         st, s = inst.get_state()
         assert st == OK, inst.log_text()
-        first = drive(inst, INPUTS, 5 * h, 10, h)
+        first = drive(inst, inputs, 5 * h, 15, h)
         assert inst.set_state(s) == OK
-        second = drive(inst, INPUTS, 5 * h, 10, h)
+        second = drive(inst, inputs, 5 * h, 15, h)
         assert inst.free_state(s) == OK
-        # The continuation took a multiplier pass (a step with two solves and no halving; the lips
-        # close during it), else this shows nothing.
+        # The continuation took a multiplier pass (a step with two solves and no halving), else
+        # this shows nothing.
         assert any(o["diagnostics.newtonIterations"] == 2 and o["diagnostics.substeps"] == 0
                    for o in first), [(o["diagnostics.newtonIterations"], o["diagnostics.substeps"])
                                      for o in first]
