@@ -165,15 +165,20 @@ fn openers_at_full_activation_complete_within_anatomical_limits() {
     assert!(worst_dv < 0.1, "max |J - 1| {worst_dv}");
 }
 
-/// On the calibrated anatomy (the leaning upper lip, the receding upper incisor face) the same
-/// fast opening is refused at 95 ms at this level: the upper lip's margin, dragged down by the
-/// opening jaw, meets the upper teeth 0.94 mm deep within one step however far the step is
-/// halved (measured). A refusal is an accepted outcome for an extreme case (issue 7: complete,
+/// On the calibrated anatomy of session 6 (the leaning upper lip, the receding upper incisor
+/// face) the same fast opening was refused at 95 ms at this level: the upper lip's margin,
+/// dragged down by the opening jaw, met the upper teeth 0.94 mm deep within one step however far
+/// the step was halved (measured). On the session-8 refit it completes (36.4 mm, max |J − 1|
+/// 0.046, deepest contact 0.11 mm). A refusal is an accepted outcome for an extreme case (issue 7: complete,
 /// or discard cleanly); this checks that it is one, by name, and that it does not come early.
 #[test]
 fn openers_at_full_activation_on_the_calibrated_anatomy_complete_or_refuse_cleanly() {
     match openers_at_full_activation(AnatomyParams::default()) {
-        Ok((widest, worst_dv, _)) => {
+        Ok((widest, worst_dv, deepest)) => {
+            eprintln!(
+                "openers at 1 on the calibrated anatomy: widest opening {widest:.2} mm, max \
+                 |J - 1| {worst_dv:.3}, deepest contact {deepest:.3} mm"
+            );
             assert!(widest > 21.0, "opening only {widest} mm");
             assert!(worst_dv < 0.1, "max |J - 1| {worst_dv}");
         }
