@@ -77,14 +77,13 @@ fn experiments_1_and_2_reproduce_the_findings_or_report_the_disagreement() {
             r.max_penetration_mm,
             r.wall_s
         );
-        // Contact is real and volume is nearly preserved. The issue asks for ≤ 0.1 mm of
-        // penetration: teeth contacts stay under 0.02 mm, but the lip–lip node pairs reached
-        // 0.11 mm of vertical overlap in the all-layer cases U3L3 and U4L3 with the full-width rest
-        // lens, where the lower lip protrudes past the upper and the pairs shear (README, known
-        // limitations); with the calibrated rest opening they reach 0.07 mm (U4L3). This bound is
-        // the older measured value with a margin, not the issue's target.
+        // Contact is real and volume is nearly preserved: the issue's ≤ 0.1 mm of penetration.
+        // (The lip–lip node pairs reached 0.11 mm of vertical overlap in the all-layer cases
+        // U3L3 and U4L3 with the full-width rest lens, where the lower lip protrudes past the
+        // upper and the pairs shear, so this bound was 0.15 mm until session 8; with the
+        // session-8 anatomy every case of experiments 1–2 stays under 0.05 mm.)
         assert!(
-            r.max_penetration_mm <= 0.15,
+            r.max_penetration_mm <= 0.1,
             "{}: penetration {} mm",
             r.name,
             r.max_penetration_mm
