@@ -33,7 +33,9 @@ pub enum MassKind {
 /// 77 s and 84 halvings at 25 ms). Every case of experiments 1–3 at level 1 is within 0.18 mm
 /// (A 3.5 mm², jaw21) of its 5 ms run (`lipjaw reproduce --experiment 1|2|3 --step-ms 5|10|25
 /// --comm-ms 5|10|25 --json`). The reference toolkit's one solve per 5 ms step is
-/// `solver.stepSize` = 0.005.
+/// `solver.stepSize` = 0.005. Session 8's rerun on the refit anatomy: level 1 at 10 ms is 0.28 mm
+/// (U3L2) and 0.83 mm (jaw16) from the reference and on jaw16's level-1 front; U3L2 alone does
+/// better at 25 ms (20 solves, 0.25 mm), but jaw16 halves 26 times there (72 solves, 0.86 mm).
 pub const DEFAULT_STEP_SIZE: f64 = 0.01;
 
 /// Time-integration and solver tunables.
