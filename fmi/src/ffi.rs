@@ -247,7 +247,21 @@ pub unsafe extern "C" fn fmi2Instantiate(
             std::ptr::null_mut()
         };
         let Some(name) = name.filter(|n| !n.is_empty()) else {
-            return fail("fmi2Instantiate: the instance name is NULL, empty or not UTF-8");
+            let why = if instance_name.is_null() {
+                "NULL".to_string()
+            } else {
+                // SAFETY: not NULL, NUL-terminated per the function's contract.
+                let bytes = unsafe { CStr::from_ptr(instance_name) }.to_bytes();
+                if bytes.is_empty() {
+                    "empty".to_string()
+                } else {
+                    format!(
+                        "not UTF-8 (\"{}\"; FMI strings are UTF-8)",
+                        String::from_utf8_lossy(bytes)
+                    )
+                }
+            };
+            return fail(&format!("fmi2Instantiate: the instance name is {why}"));
         };
         if fmu_type != 1 {
             return fail(

@@ -219,7 +219,17 @@ fn co_simulation_through_the_c_abi() {
         assert!(has(&log, ERROR, "GUID"));
         let empty = CString::new("").unwrap();
         assert!(instantiate(empty.as_ptr(), 1, guid.as_ptr(), res.as_ptr(), &cb, 0, 1).is_null());
+        assert!(has(&log, ERROR, "instance name is empty"));
         assert!(instantiate(std::ptr::null(), 1, guid.as_ptr(), res.as_ptr(), &cb, 0, 1).is_null());
+        assert!(has(&log, ERROR, "instance name is NULL"));
+        // Latin-1 "M\xfcller": refused by name, the bytes shown.
+        let latin1 = CString::new(vec![b'M', 0xfc, b'l', b'l', b'e', b'r']).unwrap();
+        assert!(instantiate(latin1.as_ptr(), 1, guid.as_ptr(), res.as_ptr(), &cb, 0, 1).is_null());
+        assert!(has(
+            &log,
+            ERROR,
+            "instance name is not UTF-8 (\"M\u{fffd}ller\""
+        ));
         assert!(instantiate(name.as_ptr(), 0, guid.as_ptr(), res.as_ptr(), &cb, 0, 1).is_null());
 
         let c = instantiate(name.as_ptr(), 1, guid.as_ptr(), res.as_ptr(), &cb, 0, 1);
