@@ -249,8 +249,19 @@ def test_hard_incompressibility_by_augmented_lagrangian(fmu, level):
                 assert inst.set_state(saved) == OK
                 again = drive(inst, inputs, (n - 2) * H, 2, H)
                 assert same_bits(again, hist[-2:]), "a restored state must continue bit for bit"
+                st, data = inst.serialize(saved)
+                assert st == OK
                 inst.free_state(saved)
             runs[aug] = hist
+    # The serialized state carries the multipliers into a fresh instance.
+    with Instance(fmu) as other:
+        other.initialize({lx.MESH_LEVEL_PARAM: level, "solver.volumeAugmentations": 10,
+                          "solver.volumeTolerance": VOLUME_TOLERANCE})
+        st, s2 = other.deserialize(data)
+        assert st == OK and other.set_state(s2) == OK
+        again = drive(other, inputs, (n - 2) * H, 2, H)
+        assert same_bits(again, runs[10][-2:]), "a deserialized state must continue bit for bit"
+        other.free_state(s2)
     soft = max(o["diagnostics.maxVolumeChange"] for o in runs[0])
     hard = max(o["diagnostics.maxVolumeChange"] for o in runs[10])
     assert soft > 2 * VOLUME_TOLERANCE, f"the penalty form alone keeps |V/V0 - 1| at {soft}"
