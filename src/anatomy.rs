@@ -146,6 +146,13 @@ pub struct AnatomyParams {
     /// --experiment 1 --anatomy ooLipLineRings=0|1`). Every ring (4) closes superficial ring 1
     /// too and keeps the same findings but moves experiment 2 further from the paper.
     pub oo_lip_line_rings: f64,
+    /// How many ring widths (0–4; dimensionless) the rest opening's lens shape is carried
+    /// unchanged away from the opening before it fades out over two ring widths: 0 (the
+    /// default, the model since session 4) lets the rows above and below the lens flatten
+    /// within rings 1–2, so that ring 2 is pinched where the lens is tallest (3.2 mm against its
+    /// 4.2 mm width at the midline, level 1); from 1 on the inner rings are uniform bands
+    /// concentric with the opening. Library and CLI only (not an FMU variable), for screens.
+    pub rest_lens_hold_rings: f64,
     /// Frontal-plane bow of the OO rings (mm): the grid rows above the lip opening arch upwards
     /// and those below it downwards by this much at the midline, falling as (1 − (2u/mouth
     /// width)²)² to zero at the mouth corners; the bow is reached over the first ring (the
@@ -284,6 +291,7 @@ impl Default for AnatomyParams {
             mandible_attachment_depth_mm: 17.0,
             oo_loop_exponent: 4.0,
             oo_lip_line_rings: 1.0,
+            rest_lens_hold_rings: 0.0,
             oo_ring_bow_mm: 2.4,
             margin_teeth_gap_mm: 4.0,
             lip_margin_taper_mm: 0.0,
@@ -409,6 +417,7 @@ impl AnatomyParams {
             "mandibleAttachmentDepth" => &mut self.mandible_attachment_depth_mm,
             "ooLoopExponent" => &mut self.oo_loop_exponent,
             "ooLipLineRings" => &mut self.oo_lip_line_rings,
+            "restLensHoldRings" => &mut self.rest_lens_hold_rings,
             "ooRingBow" => &mut self.oo_ring_bow_mm,
             "marginTeethGap" => &mut self.margin_teeth_gap_mm,
             "lipMarginTaper" => &mut self.lip_margin_taper_mm,
@@ -450,6 +459,14 @@ impl AnatomyParams {
                 parameter: "ooLipLineRings",
                 value: n,
                 expected: "a whole number of rings from 0 to 4".into(),
+            });
+        }
+        let h = self.rest_lens_hold_rings;
+        if !(h.is_finite() && (0.0..=4.0).contains(&h)) {
+            return Err(AnatomyError {
+                parameter: "restLensHoldRings",
+                value: h,
+                expected: "a finite number of ring widths from 0 to 4".into(),
             });
         }
         let rings = 4.0 * self.oo_ring_width_mm;

@@ -396,6 +396,8 @@ pub fn build_face_part(
     let uo = 0.5 * a.rest_opening_width_mm;
     let lens = |u: f64| (1.0 - (u / uo).powi(2)).max(0.0).sqrt();
     let decay = 2.0 * rw;
+    // The lens offset is carried unchanged over `hold`, then fades out over `decay`.
+    let hold = a.rest_lens_hold_rings * rw;
     let mut nodes: Vec<Vec3> = Vec::with_capacity(ni * nj * nk + ni * nk);
     let mut id = vec![usize::MAX; ni * nj * nk];
     let mut id_lower = vec![usize::MAX; ni * nk];
@@ -408,7 +410,7 @@ pub fn build_face_part(
                  nodes: &mut Vec<Vec3>,
                  param: &mut Vec<(f64, f64, f64)>| {
         let s = if vg != 0.0 { vg.signum() } else { sign };
-        let v = vg + s * 0.5 * gap * lens(u) * (1.0 - vg.abs() / decay).max(0.0);
+        let v = vg + s * 0.5 * gap * lens(u) * (1.0 - (vg.abs() - hold).max(0.0) / decay).max(0.0);
         nodes.push(geo.mapped(u, v, vg, w) * 1e-3);
         param.push((u, vg, w));
         nodes.len() - 1
@@ -994,6 +996,63 @@ mod tests {
             build_face(&bad, MeshLevel::Coarse).unwrap_err().parameter,
             "ooLipLineRings"
         );
+    }
+
+    /// `restLensHoldRings`: at 0 the rest lens's offset fades out within rings 1–2, so ring 2
+    /// is pinched at the midline where the lens is tallest; held over two rings, rings 1–2 are
+    /// uniform bands around the opening (ring 2 as tall at the midline as far from it). Out of
+    /// [0, 4] it is refused by name.
+    #[test]
+    fn the_rest_lens_can_be_carried_through_the_inner_rings() {
+        // Vertical extent of upper ring 2 at the midline and at 3/4 of the way to the corner.
+        let extent = |a: &AnatomyParams, x_frac: f64| {
+            let f = build_face(a, MeshLevel::Default).unwrap();
+            let u0 = 0.5e-3 * a.mouth_width_mm;
+            let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+            for (e, set) in f.element_oo.iter().enumerate() {
+                let Some(set) = set else { continue };
+                if set.ring != 2 || set.half != LipHalf::Upper || set.layer != Layer::Superficial {
+                    continue;
+                }
+                let el = &f.mesh.elements[e];
+                let c = el.iter().map(|&n| f.mesh.nodes[n]).sum::<Vec3>() / 8.0;
+                if (c.x.abs() - x_frac * u0).abs() < 2e-3 {
+                    for &n in el {
+                        lo = lo.min(f.mesh.nodes[n].y);
+                        hi = hi.max(f.mesh.nodes[n].y);
+                    }
+                }
+            }
+            (hi - lo) * 1e3
+        };
+        let plain = AnatomyParams::default();
+        let held = AnatomyParams {
+            rest_lens_hold_rings: 2.0,
+            ..Default::default()
+        };
+        let (p_mid, h_mid) = (extent(&plain, 0.0), extent(&held, 0.0));
+        eprintln!("upper S2 height at the midline: {p_mid:.2} mm (hold 0), {h_mid:.2} mm (hold 2)");
+        // Pinched by a quarter of the rest gap at 0 (the lens offset halves over ring 2),
+        // one ring width tall when held.
+        let rw = plain.oo_ring_width_mm;
+        assert!(
+            (p_mid - (rw - 0.25 * plain.rest_lip_gap_mm)).abs() < 0.3,
+            "ring 2 at the midline, hold 0: {p_mid} mm"
+        );
+        assert!(
+            (h_mid - rw).abs() < 0.3,
+            "ring 2 at the midline, hold 2: {h_mid} mm"
+        );
+        for bad in [-0.5, 4.5, f64::NAN] {
+            let a = AnatomyParams {
+                rest_lens_hold_rings: bad,
+                ..Default::default()
+            };
+            assert_eq!(
+                build_face(&a, MeshLevel::Coarse).unwrap_err().parameter,
+                "restLensHoldRings"
+            );
+        }
     }
 
     #[test]
