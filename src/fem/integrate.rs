@@ -30,7 +30,35 @@ const INCREMENT_TOLERANCE: f64 = 1e-9;
 /// Smallest line-search fraction before the step is taken anyway.
 const MIN_LINE_SEARCH: f64 = 1.0 / 64.0;
 
+/// What a rejected attempt must put back besides positions and coordinates: the contributors'
+/// states (contact multipliers) and, when the volume constraint is augmented, the element
+/// pressure multipliers (not copied otherwise).
+struct Snapshot {
+    contributors: Vec<Vec<f64>>,
+    volume_multipliers: Vec<f64>,
+}
+
 impl Model {
+    fn snapshot(&self) -> Snapshot {
+        Snapshot {
+            contributors: self.contributors.iter().map(|c| c.state()).collect(),
+            volume_multipliers: if self.settings.volume_augmentations > 0 {
+                self.volume_multipliers.clone()
+            } else {
+                Vec::new()
+            },
+        }
+    }
+
+    fn restore_snapshot(&mut self, s: &Snapshot) {
+        for (c, st) in self.contributors.iter_mut().zip(&s.contributors) {
+            c.set_state(st);
+        }
+        if !s.volume_multipliers.is_empty() {
+            self.volume_multipliers
+                .copy_from_slice(&s.volume_multipliers);
+        }
+    }
     /// Advances by `dt` in ⌈dt / step_size⌉ equal backward-Euler steps (each sub-stepped on
     /// failure). On error the model is left at the last accepted step, whose time
     /// [`Model::time`] reports; use [`Model::save_state`] beforehand for a full rollback.
@@ -71,12 +99,7 @@ impl Model {
         self.q_start.copy_from_slice(&self.q_n);
         self.qd_start.copy_from_slice(&self.qd_n);
         let t_start = self.time;
-        let saved: Vec<Vec<f64>> = self.contributors.iter().map(|c| c.state()).collect();
-        let saved_lambda = if self.settings.volume_augmentations > 0 {
-            self.volume_multipliers.clone()
-        } else {
-            Vec::new()
-        };
+        let saved = self.snapshot();
         let mut report = StepReport::default();
         match self.substep(h, 1.0 / h, 0.0, 0, &mut report) {
             Ok(()) => {
@@ -98,12 +121,7 @@ impl Model {
                 self.q.copy_from_slice(&self.q_start);
                 self.qd_n.copy_from_slice(&self.qd_start);
                 self.time = t_start;
-                for (c, s) in self.contributors.iter_mut().zip(&saved) {
-                    c.set_state(s);
-                }
-                if !saved_lambda.is_empty() {
-                    self.volume_multipliers.copy_from_slice(&saved_lambda);
-                }
+                self.restore_snapshot(&saved);
                 self.update_attached();
                 Err(e)
             }
@@ -121,12 +139,7 @@ impl Model {
         report: &mut StepReport,
     ) -> Result<(), StepError> {
         let theta1 = theta0 + h * inv_total;
-        let saved: Vec<Vec<f64>> = self.contributors.iter().map(|c| c.state()).collect();
-        let saved_lambda = if self.settings.volume_augmentations > 0 {
-            self.volume_multipliers.clone()
-        } else {
-            Vec::new()
-        };
+        let saved = self.snapshot();
         match self.attempt(h, theta1.min(1.0), report) {
             Ok(()) => {
                 report.steps += 1;
@@ -136,12 +149,7 @@ impl Model {
                 // Exact rollback of the attempt.
                 self.x.copy_from_slice(&self.x_n);
                 self.q.copy_from_slice(&self.q_n);
-                for (c, s) in self.contributors.iter_mut().zip(&saved) {
-                    c.set_state(s);
-                }
-                if !saved_lambda.is_empty() {
-                    self.volume_multipliers.copy_from_slice(&saved_lambda);
-                }
+                self.restore_snapshot(&saved);
                 self.update_attached();
                 if depth >= self.settings.max_substep_depth || matches!(e, StepError::Input { .. })
                 {
@@ -388,7 +396,7 @@ impl Model {
         self.qd_n.iter_mut().for_each(|v| *v = 0.0);
         while lam < 1.0 - 1e-12 {
             let target = (lam + dl).min(1.0);
-            let saved: Vec<Vec<f64>> = self.contributors.iter().map(|c| c.state()).collect();
+            let saved = self.snapshot();
             let result = ramp(self, target).and_then(|_| {
                 self.x.copy_from_slice(&self.x_n);
                 self.q.copy_from_slice(&self.q_n);
@@ -430,9 +438,7 @@ impl Model {
                 Err(e) => {
                     self.x.copy_from_slice(&self.x_n);
                     self.q.copy_from_slice(&self.q_n);
-                    for (c, s) in self.contributors.iter_mut().zip(&saved) {
-                        c.set_state(s);
-                    }
+                    self.restore_snapshot(&saved);
                     self.update_attached();
                     report.rejected += 1;
                     dl *= 0.5;

@@ -1594,6 +1594,13 @@ impl Model {
     /// Element `e`'s smallest det F over its Gauss points (the first non-positive or non-finite
     /// one if any) and its volume change |V/V₀ − 1|.
     pub(crate) fn element_det_and_volume_change(&self, e: usize) -> (f64, f64) {
+        let (min_det, theta) = self.element_det_and_dilatation(e);
+        (min_det, (theta - 1.0).abs())
+    }
+
+    /// Element `e`'s smallest det F over its Gauss points (the first non-positive or non-finite
+    /// one if any, with Θ NaN) and its mean dilatation Θ = V/V₀.
+    pub(crate) fn element_det_and_dilatation(&self, e: usize) -> (f64, f64) {
         let (el, g) = (&self.elements[e], &self.geometry[e]);
         let mut min_det = f64::INFINITY;
         let mut v = 0.0;
@@ -1609,7 +1616,7 @@ impl Model {
             min_det = min_det.min(d);
             v += g.wdet[gp] * d;
         }
-        (min_det, (v / g.volume - 1.0).abs())
+        (min_det, v / g.volume)
     }
 }
 
@@ -1625,16 +1632,7 @@ impl Model {
     /// step is rejected anyway).
     pub(crate) fn augment_volume_multipliers(&mut self) {
         for e in 0..self.elements.len() {
-            let (el, g) = (&self.elements[e], &self.geometry[e]);
-            let mut v = 0.0;
-            for gp in 0..8 {
-                let mut f = Mat3::zeros();
-                for a in 0..8 {
-                    f += self.x[el[a]] * g.grad[gp][a].transpose();
-                }
-                v += g.wdet[gp] * f.determinant();
-            }
-            let theta = v / g.volume;
+            let theta = self.element_det_and_dilatation(e).1;
             if theta > 0.0 && theta.is_finite() {
                 self.volume_multipliers[e] += self.materials[e].tissue.volumetric(theta).1;
             }
