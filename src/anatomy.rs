@@ -100,9 +100,14 @@ pub struct AnatomyParams {
     pub rest_opening_width_mm: f64,
     /// Depth below the lip opening from which the deep surface of the lower face is attached to
     /// the mandible (the chin); above it the lower lip and the mentalis region are loose tissue
-    /// that slides on the lower incisors and gums. The default, 17 mm, equalled
-    /// `lower_lip_height_mm` until the session-6 fit set that to 18.5 mm (the attachment stayed
-    /// at 17 mm, so the lowest 1.5 mm of the lower lip is attached).
+    /// that slides on the lower incisors and gums. Default 21.2 mm since session 9, when the
+    /// attachment's edge was put on a node line of every level (`maxilla_attachment_height_mm`
+    /// has the reason). It was 17 mm before (it had equalled `lower_lip_height_mm`), but the
+    /// attachment then began at the first grid row deeper than 17 mm: 23.4 / 21.2 / 20.1 mm
+    /// on levels 0 / 1 / 2, so the default level used 21.2 mm, which it keeps bit for bit (at
+    /// 21 mm, experiment 3's jaw16 fails at 10 ms steps: README). At 17 mm exactly
+    /// (the line snaps to the rings' end, 16.8 mm) the deep attachment reaches under ring 4 and
+    /// three of experiment 1's findings fail (README, "Deep attachments on every level").
     /// Measured: moving it towards the chin (22 or 27 mm) leaves experiment 3's lip opening
     /// unchanged (H 14.7 mm at 10 mm jaw opening, level 1): the lower lip follows the jaw through
     /// the chin skin and the lateral rim, not through the deep attachment. With the patch
@@ -119,6 +124,17 @@ pub struct AnatomyParams {
     /// longer free chin lets the OO's purse string hold the lower lip 1.5–3 mm higher, but the
     /// jaw-at-rest costs above are unchanged, so still not adopted.
     pub mandible_attachment_depth_mm: f64,
+    /// Height above the lip opening from which the deep surface of the upper face is attached
+    /// to the maxilla: the upper labial vestibule's fornix, where the lip's mucosa turns onto
+    /// the alveolar bone. Below it the upper lip slides on the incisors and gums. Anatomy: the
+    /// upper central incisor's crown is about 10–11 mm tall and the vestibule about 9–12 mm deep
+    /// from the gingival margin, so with the incisal edge 2.4 mm below the opening the fornix
+    /// lies about 15–21 mm above it. Default 20.9 mm: the edge the default level used before
+    /// this parameter (session 9), when the attachment began at the first grid row above
+    /// `upper_lip_height_mm` (20.9 mm at levels 0, 1 and 3, 22.3 at level 2); both attachment
+    /// edges now lie on a node line at every level, and level 1 is unchanged bit for bit
+    /// (README, "Deep attachments on every level").
+    pub maxilla_attachment_height_mm: f64,
     /// Exponent p of the canonical OO fibre loop, the superellipse |u/a|^p + |v/b|^p = 1 through
     /// the middle of the rings (dimensionless; not a length). 2 is an ellipse, whose fibres curve
     /// along the whole lip (a purse string: tension × curvature pulls the lips towards the
@@ -288,7 +304,8 @@ impl Default for AnatomyParams {
             face_top_mm: 25.0,
             face_bottom_mm: 30.0,
             rest_opening_width_mm: 19.2,
-            mandible_attachment_depth_mm: 17.0,
+            mandible_attachment_depth_mm: 21.2,
+            maxilla_attachment_height_mm: 20.9,
             oo_loop_exponent: 4.0,
             oo_lip_line_rings: 1.0,
             rest_lens_hold_rings: 0.0,
@@ -366,6 +383,12 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
     ("upperLipSetback", |a| a.upper_lip_setback_mm, 0.0, 8.0),
     ("lowerLipSetback", |a| a.lower_lip_setback_mm, 0.0, 8.0),
     ("marginGapExtent", |a| a.margin_gap_extent_mm, 2.0, 16.0),
+    (
+        "maxillaAttachmentHeight",
+        |a| a.maxilla_attachment_height_mm,
+        8.0,
+        38.0,
+    ),
 ];
 
 /// Admissible range of [`AnatomyParams::oo_loop_exponent`] (dimensionless, so not in
@@ -391,6 +414,11 @@ impl AnatomyParams {
             upper_lip_setback_mm: 0.0,
             margin_gap_extent_mm: 8.0,
             oo_lip_line_rings: 0.0,
+            // The deep attachments' edges the coarse level had then (the first grid rows past
+            // the upper lip height and past 17 mm below the opening), so that the solver
+            // tests' coarse scenarios keep their mesh bit for bit.
+            maxilla_attachment_height_mm: 20.5,
+            mandible_attachment_depth_mm: 23.0,
             ..Self::default()
         }
     }
@@ -415,6 +443,7 @@ impl AnatomyParams {
             "faceBottom" => &mut self.face_bottom_mm,
             "restOpeningWidth" => &mut self.rest_opening_width_mm,
             "mandibleAttachmentDepth" => &mut self.mandible_attachment_depth_mm,
+            "maxillaAttachmentHeight" => &mut self.maxilla_attachment_height_mm,
             "ooLoopExponent" => &mut self.oo_loop_exponent,
             "ooLipLineRings" => &mut self.oo_lip_line_rings,
             "restLensHoldRings" => &mut self.rest_lens_hold_rings,
@@ -511,6 +540,13 @@ impl AnatomyParams {
                 ),
             });
         }
+        if self.maxilla_attachment_height_mm > self.face_top_mm - 2.0 {
+            return Err(AnatomyError {
+                parameter: "maxillaAttachmentHeight",
+                value: self.maxilla_attachment_height_mm,
+                expected: format!("at most faceTop − 2 mm = {} mm", self.face_top_mm - 2.0),
+            });
+        }
         // The arch must not bend the face patch past 90° at its lateral rim.
         if self.face_half_width_mm > 0.5 * std::f64::consts::PI * self.arch_radius_mm {
             return Err(AnatomyError {
@@ -552,6 +588,14 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(a.validate().unwrap_err().parameter, "restOpeningWidth");
+        let a = AnatomyParams {
+            maxilla_attachment_height_mm: 24.0,
+            ..Default::default()
+        };
+        assert_eq!(
+            a.validate().unwrap_err().parameter,
+            "maxillaAttachmentHeight"
+        );
         let a = AnatomyParams {
             mandible_attachment_depth_mm: 29.0,
             ..Default::default()

@@ -549,6 +549,9 @@ fn anatomy_description(name: &str) -> &'static str {
         "mandibleAttachmentDepth" => {
             "Depth below the lip opening from which the deep lower face is attached to the mandible"
         }
+        "maxillaAttachmentHeight" => {
+            "Height above the lip opening from which the deep upper face is attached to the maxilla"
+        }
         "ooRingBow" => {
             "Frontal-plane bow of the OO rings at the midline, towards the opening (0: straight)"
         }

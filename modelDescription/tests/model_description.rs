@@ -79,6 +79,7 @@ const RELEASED: &[(&str, u32)] = &[
     ("anatomy.faceBottom", 3114),
     ("anatomy.restOpeningWidth", 3115),
     ("anatomy.mandibleAttachmentDepth", 3116),
+    ("anatomy.maxillaAttachmentHeight", 3124),
     ("material.c10", 3200),
     ("material.c01", 3201),
     ("material.c11", 3202),

@@ -166,6 +166,10 @@ fn uniform(start: f64, end: f64, n: usize) -> Vec<f64> {
 }
 
 /// The positive half of a grid axis: 0, an inner uniform zone, the ring zone, the outer zone.
+/// The outer zone has a node line at each of `lines` (a boundary condition's edge, so that it
+/// lies at the same place on every mesh level) unless it falls within a quarter of an outer
+/// element of the ring zone's end, the rim or another line; each stretch between lines is
+/// meshed with elements of at most `h_out`.
 fn half_axis(
     inner: f64,
     inner_n: usize,
@@ -173,6 +177,7 @@ fn half_axis(
     per_ring: usize,
     outer: f64,
     h_out: f64,
+    lines: &[f64],
 ) -> (Vec<f64>, usize) {
     let mut v = vec![0.0];
     if inner > 0.0 {
@@ -181,9 +186,32 @@ fn half_axis(
     let ring_start = v.len() - 1;
     v.extend(uniform(inner, inner + 4.0 * ring_w, 4 * per_ring));
     let r_end = inner + 4.0 * ring_w;
-    let n_out = ((outer - r_end) / h_out).ceil().max(1.0) as usize;
-    v.extend(uniform(r_end, outer, n_out));
+    let tol = 0.25 * h_out;
+    let mut stops: Vec<f64> = Vec::new();
+    let mut sorted = lines.to_vec();
+    sorted.sort_by(f64::total_cmp);
+    for &l in &sorted {
+        let last = stops.last().copied().unwrap_or(r_end);
+        if l > last + tol && l < outer - tol {
+            stops.push(l);
+        }
+    }
+    stops.push(outer);
+    let mut start = r_end;
+    for end in stops {
+        let n = ((end - start) / h_out).ceil().max(1.0) as usize;
+        v.extend(uniform(start, end, n));
+        start = end;
+    }
     (v, ring_start)
+}
+
+/// The grid value of `axis` nearest to `x` (where a boundary line at `x` lies on the mesh).
+fn nearest_line(axis: &[f64], x: f64) -> f64 {
+    axis.iter()
+        .copied()
+        .min_by(|a, b| (a - x).abs().total_cmp(&(b - x).abs()))
+        .unwrap_or(x)
 }
 
 /// The geometry map (u, v, w) [mm] → 3-D position [mm].
@@ -345,8 +373,17 @@ pub fn build_face_part(
         spec.per_ring,
         a.face_half_width_mm,
         spec.outer_edge_mm,
+        &[],
     );
-    let (v_up, _) = half_axis(0.0, 0, rw, spec.per_ring, a.face_top_mm, spec.outer_edge_mm);
+    let (v_up, _) = half_axis(
+        0.0,
+        0,
+        rw,
+        spec.per_ring,
+        a.face_top_mm,
+        spec.outer_edge_mm,
+        &[a.maxilla_attachment_height_mm],
+    );
     let (v_dn, _) = half_axis(
         0.0,
         0,
@@ -354,7 +391,11 @@ pub fn build_face_part(
         spec.per_ring,
         a.face_bottom_mm,
         spec.outer_edge_mm,
+        &[a.mandible_attachment_depth_mm],
     );
+    // The deep attachments' edges, on node lines of every level.
+    let maxilla_line = nearest_line(&v_up, a.maxilla_attachment_height_mm);
+    let mandible_line = nearest_line(&v_dn, a.mandible_attachment_depth_mm);
     let us: Vec<f64> = if half {
         u_pos.clone()
     } else {
@@ -496,9 +537,9 @@ pub fn build_face_part(
                 NodeRole::Skull
             };
         } else if w == 0.0 {
-            if vg > a.upper_lip_height_mm {
+            if vg >= maxilla_line - 1e-9 {
                 node_role[n] = NodeRole::Skull;
-            } else if vg < -a.mandible_attachment_depth_mm {
+            } else if vg <= -mandible_line + 1e-9 {
                 node_role[n] = NodeRole::Mandible;
             }
         }
@@ -1053,6 +1094,62 @@ mod tests {
                 "restLensHoldRings"
             );
         }
+    }
+
+    #[test]
+    fn the_deep_attachments_begin_at_the_same_height_on_every_level() {
+        // The deep surface is attached to the maxilla from `maxilla_attachment_height_mm` up
+        // and to the mandible from `mandible_attachment_depth_mm` down, on a node line of
+        // every level (before, the first grid row past the value: 20.9 / 22.3 mm above and
+        // 23.4 / 21.2 / 20.1 mm below on levels 0 / 1 / 2). Heights are grid heights, which
+        // the rings' bow lifts near the midline, so the check runs unbowed.
+        for (up, down) in [(20.9, 21.2), (19.0, 23.5)] {
+            let a = AnatomyParams {
+                maxilla_attachment_height_mm: up,
+                mandible_attachment_depth_mm: down,
+                oo_ring_bow_mm: 0.0,
+                ..Default::default()
+            };
+            for level in MeshLevel::ALL {
+                let f = build_face(&a, level).unwrap();
+                let y = |n: usize| f.mesh.nodes[n].y * 1e3;
+                let highest_free = f.deep_free_nodes.iter().map(|&n| y(n)).fold(-1e9, f64::max);
+                let lowest_free = f.deep_free_nodes.iter().map(|&n| y(n)).fold(1e9, f64::min);
+                assert!(
+                    highest_free < up - 1.0,
+                    "{level:?}: free deep node at {highest_free}"
+                );
+                assert!(
+                    lowest_free > -down + 1.0,
+                    "{level:?}: free deep node at {lowest_free}"
+                );
+                let on_line = |h: f64, role: NodeRole| {
+                    (0..f.face_nodes)
+                        .filter(|&n| (y(n) - h).abs() < 1e-9 && f.node_role[n] == role)
+                        .count()
+                };
+                assert!(
+                    on_line(up, NodeRole::Skull) > 0,
+                    "{level:?}: no maxilla line"
+                );
+                assert!(
+                    on_line(-down, NodeRole::Mandible) > 0,
+                    "{level:?}: no mandible line"
+                );
+            }
+        }
+        // Within a quarter of an outer element of the rings' end, the line is the rings' end.
+        let a = AnatomyParams {
+            maxilla_attachment_height_mm: 17.0,
+            oo_ring_bow_mm: 0.0,
+            ..Default::default()
+        };
+        let f = build_face(&a, MeshLevel::Default).unwrap();
+        let rings = 4.0 * a.oo_ring_width_mm;
+        assert!(
+            (0..f.face_nodes).any(|n| (f.mesh.nodes[n].y * 1e3 - rings).abs() < 1e-9
+                && f.node_role[n] == NodeRole::Skull)
+        );
     }
 
     #[test]
