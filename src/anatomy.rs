@@ -530,23 +530,8 @@ impl AnatomyParams {
                 expected: format!("at most the mouth width = {} mm", self.mouth_width_mm),
             });
         }
-        if self.mandible_attachment_depth_mm > self.face_bottom_mm - 2.0 {
-            return Err(AnatomyError {
-                parameter: "mandibleAttachmentDepth",
-                value: self.mandible_attachment_depth_mm,
-                expected: format!(
-                    "at most faceBottom − 2 mm = {} mm",
-                    self.face_bottom_mm - 2.0
-                ),
-            });
-        }
-        if self.maxilla_attachment_height_mm > self.face_top_mm - 2.0 {
-            return Err(AnatomyError {
-                parameter: "maxillaAttachmentHeight",
-                value: self.maxilla_attachment_height_mm,
-                expected: format!("at most faceTop − 2 mm = {} mm", self.face_top_mm - 2.0),
-            });
-        }
+        // The deep attachments' edges need no check against the patch: an edge at or beyond the
+        // rim (or within a quarter of an outer element of it) leaves only the rim attached.
         // The arch must not bend the face patch past 90° at its lateral rim.
         if self.face_half_width_mm > 0.5 * std::f64::consts::PI * self.arch_radius_mm {
             return Err(AnatomyError {
@@ -588,22 +573,13 @@ mod tests {
             ..Default::default()
         };
         assert_eq!(a.validate().unwrap_err().parameter, "restOpeningWidth");
+        // An attachment edge beyond the patch is valid (only the rim is attached then).
         let a = AnatomyParams {
-            maxilla_attachment_height_mm: 24.0,
+            maxilla_attachment_height_mm: 38.0,
+            mandible_attachment_depth_mm: 43.0,
             ..Default::default()
         };
-        assert_eq!(
-            a.validate().unwrap_err().parameter,
-            "maxillaAttachmentHeight"
-        );
-        let a = AnatomyParams {
-            mandible_attachment_depth_mm: 29.0,
-            ..Default::default()
-        };
-        assert_eq!(
-            a.validate().unwrap_err().parameter,
-            "mandibleAttachmentDepth"
-        );
+        assert!(a.validate().is_ok());
         let mut a = AnatomyParams::default();
         *a.field_mut("ooLoopExponent").unwrap() = 1.0;
         assert_eq!(a.validate().unwrap_err().parameter, "ooLoopExponent");

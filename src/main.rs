@@ -14,6 +14,7 @@ const USAGE: &str = "usage:
                    [--comm-ms X] [--max-penetration-mm X] [--max-penetration-increase-mm X]
                    [--max-volume-change X] [--reuse-iterations N] [--reuse-tolerance X]
                    [--contact-augmentations N] [--volume-augmentations N] [--volume-tolerance X]
+                   [--max-substep-depth N]
                    [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
@@ -105,7 +106,7 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
 /// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--tolerance X`,
 /// `--max-penetration-mm X`, `--max-penetration-increase-mm X`, `--max-volume-change X`,
 /// `--reuse-iterations N`, `--reuse-tolerance X`, `--contact-augmentations N`,
-/// `--volume-augmentations N`, `--volume-tolerance X`,
+/// `--volume-augmentations N`, `--volume-tolerance X`, `--max-substep-depth N`,
 /// `--anatomy name=value`, `--bulk-modulus X`, `--force-length`, `--passive-unscaled`,
 /// `--half-model` (the symmetry-plane half model), `--full-model`.
 fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), String> {
@@ -141,6 +142,7 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
         parsed(args, "--volume-augmentations")?.unwrap_or(sol.volume_augmentations);
     sol.volume_tolerance = parsed(args, "--volume-tolerance")?.unwrap_or(sol.volume_tolerance);
     sol.tolerance = parsed(args, "--tolerance")?.unwrap_or(sol.tolerance);
+    sol.max_substep_depth = parsed(args, "--max-substep-depth")?.unwrap_or(sol.max_substep_depth);
     // --anatomy name=value (names as in the FMU, e.g. restLipGap=3), repeatable.
     for (i, a) in args.iter().enumerate() {
         if a != "--anatomy" {
