@@ -54,11 +54,43 @@ fn contact_augmentations_and_step_options_reach_the_solver() {
 }
 
 #[test]
+fn a_deeper_halving_limit_carries_steps_that_the_default_refuses() {
+    // Measured in session 9: with the deep attachments' edges at 21 / 21 mm (the defaults are
+    // 20.9 / 21.2) one 10 ms step of jaw16 holds a cascade of lips–upper-teeth contact onsets
+    // that eight halvings do not resolve; twelve do (142 solves).
+    let base = [
+        "reproduce",
+        "--experiment",
+        "3",
+        "--case",
+        "jaw16",
+        "--anatomy",
+        "maxillaAttachmentHeight=21",
+        "--anatomy",
+        "mandibleAttachmentDepth=21",
+        "--json",
+    ];
+    let out = lipjaw(&base);
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("maxPenetrationIncrease"),
+        "the scenario no longer exhausts the default halvings: {err}"
+    );
+    let mut deeper = base.to_vec();
+    deeper.extend(["--max-substep-depth", "12"]);
+    let c = one_case(&deeper);
+    assert!(c["substeps"].as_u64().unwrap() > 8, "{}", c["substeps"]);
+    let jaw = c["jaw_opening"].as_f64().unwrap();
+    assert!((jaw - 16.0).abs() < 0.5, "jaw opening {jaw} mm");
+}
+
+#[test]
 fn a_bad_option_value_is_refused_by_name() {
     for (flag, value) in [
         ("--contact-augmentations", "one"),
         ("--step-ms", "fast"),
         ("--reuse-iterations", "-1"),
+        ("--max-substep-depth", "deep"),
     ] {
         let out = lipjaw(&[
             "reproduce",

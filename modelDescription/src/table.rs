@@ -349,6 +349,8 @@ pub enum Parameter {
     VolumeAugmentations,
     /// `solver.volumeTolerance`.
     VolumeTolerance,
+    /// `solver.maxSubstepDepth`.
+    MaxSubstepDepth,
 }
 
 impl Parameter {
@@ -377,7 +379,7 @@ impl Parameter {
         Parameter::RayleighBeta,
     ];
     /// Solver block (3300 + position).
-    pub const SOLVER: [Parameter; 12] = [
+    pub const SOLVER: [Parameter; 13] = [
         Parameter::StepSize,
         Parameter::FullNewton,
         Parameter::Tolerance,
@@ -390,6 +392,7 @@ impl Parameter {
         Parameter::ReuseTolerance,
         Parameter::VolumeAugmentations,
         Parameter::VolumeTolerance,
+        Parameter::MaxSubstepDepth,
     ];
 
     /// The parameter's value in a configuration. `mesh.level` is the level's integer.
@@ -440,6 +443,9 @@ impl Parameter {
                 I(i32::try_from(c.solver.volume_augmentations).unwrap_or(i32::MAX))
             }
             Parameter::VolumeTolerance => R(c.solver.volume_tolerance),
+            Parameter::MaxSubstepDepth => {
+                I(i32::try_from(c.solver.max_substep_depth).unwrap_or(i32::MAX))
+            }
         }
     }
 
@@ -510,6 +516,10 @@ impl Parameter {
                     usize::try_from(i).map_err(|_| format!("pass count {i} is negative"))?
             }
             Parameter::VolumeTolerance => c.solver.volume_tolerance = r,
+            Parameter::MaxSubstepDepth => {
+                c.solver.max_substep_depth =
+                    usize::try_from(i).map_err(|_| format!("halving depth {i} is negative"))?
+            }
         }
         Ok(())
     }
@@ -1165,6 +1175,15 @@ fn param_info(p: Parameter) -> ParamInfo {
             "solver.volumeTolerance",
             0.0,
             "Target of solver.volumeAugmentations: largest element volume change abs(V/V0 - 1), > 0",
+        ),
+        Parameter::MaxSubstepDepth => info(
+            "solver.maxSubstepDepth",
+            None,
+            None,
+            None,
+            Some(0.0),
+            Some(20.0),
+            "Deepest halving of a rejected internal step (up to 2^depth sub-steps per solver.stepSize) before fmi2DoStep returns fmi2Discard",
         ),
     }
 }

@@ -99,6 +99,7 @@ const RELEASED: &[(&str, u32)] = &[
     ("solver.fullNewton", 3301),
     ("solver.tolerance", 3302),
     ("solver.maxNewtonIterations", 3303),
+    ("solver.maxSubstepDepth", 3312),
 ];
 
 type Attrs = HashMap<String, String>;

@@ -270,3 +270,30 @@ def test_hard_incompressibility_by_augmented_lagrangian(fmu, level):
         out = lx.METRIC_OUTPUTS[m]
         d = abs(runs[10][-1][out] - runs[0][-1][out])
         assert d < 0.3, f"{m}: hard and penalty forms differ by {d} mm"
+
+
+def test_max_substep_depth_bounds_the_halving(fmu):
+    """solver.maxSubstepDepth: how often a rejected internal step may be halved before
+    fmi2DoStep gives up. At the coarse level with the lip margin 6 mm clear of the teeth
+    (anatomy.marginTeethGap at its maximum) the fast test ramp (upper 3 + lower 2 to 0.5 in
+    100 ms) is carried by halving (the stability report: 38 sub-steps); with no halving allowed
+    the first step that needs it returns fmi2Discard cleanly."""
+    inputs = {s: [(0.0, 0.0), (0.1, 0.5), (0.2, 0.5)] for s in lx.upper_lower_all_layers(3, 2)}
+    h = 0.005  # the stability report's communication step for this ramp
+    n = round(0.2 / h)
+    params = {lx.MESH_LEVEL_PARAM: 0, "anatomy.marginTeethGap": 6.0}
+    with Instance(fmu) as inst:
+        inst.initialize(params)
+        hist = drive(inst, inputs, 0.0, n, h)
+        assert hist[-1]["diagnostics.substeps"] > 0, "the scenario no longer needs halving"
+    with Instance(fmu) as inst:
+        inst.initialize({**params, "solver.maxSubstepDepth": 0})
+        names = sorted(inputs)
+        statuses = []
+        for k in range(n):
+            t = k * h
+            assert inst.set_real(names, [lx.profile_at(inputs[m], t) for m in names]) == OK
+            statuses.append(_step_or_discard(inst, t, h))
+            if statuses[-1] == DISCARD:
+                break
+        assert statuses[-1] == DISCARD, "without halving every step completed"
