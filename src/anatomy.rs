@@ -103,9 +103,9 @@ pub struct AnatomyParams {
     /// that slides on the lower incisors and gums. Default 21.2 mm since session 9, when the
     /// attachment's edge was put on a node line of every level (`maxilla_attachment_height_mm`
     /// has the reason). It was 17 mm before (it had equalled `lower_lip_height_mm`), but the
-    /// attachment then began at the first grid row deeper than 17 mm: 23.4 / 21.2 / 20.1 mm
-    /// on levels 0 / 1 / 2, so the default level used 21.2 mm, which it keeps bit for bit (at
-    /// 21 mm, experiment 3's jaw16 fails at 10 ms steps: README). At 17 mm exactly
+    /// attachment then began at the first grid row deeper than 17 mm: 23.4 / 21.2 / 20.1 /
+    /// 19.0 mm on levels 0 / 1 / 2 / 3, so the default level used 21.2 mm, which it keeps bit
+    /// for bit (at 21 mm, experiment 3's jaw16 fails at 10 ms steps: README). At 17 mm exactly
     /// (the line snaps to the rings' end, 16.8 mm) the deep attachment reaches under ring 4 and
     /// three of experiment 1's findings fail (README, "Deep attachments on every level").
     /// Measured: moving it towards the chin (22 or 27 mm) leaves experiment 3's lip opening

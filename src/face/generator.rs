@@ -1100,9 +1100,10 @@ mod tests {
     fn the_deep_attachments_begin_at_the_same_height_on_every_level() {
         // The deep surface is attached to the maxilla from `maxilla_attachment_height_mm` up
         // and to the mandible from `mandible_attachment_depth_mm` down, on a node line of
-        // every level (before, the first grid row past the value: 20.9 / 22.3 mm above and
-        // 23.4 / 21.2 / 20.1 mm below on levels 0 / 1 / 2). Heights are grid heights, which
-        // the rings' bow lifts near the midline, so the check runs unbowed.
+        // every level (before, the first grid row past the value: 20.9 mm above, 22.3 at
+        // level 2, and 23.4 / 21.2 / 20.1 / 19.0 mm below on levels 0 / 1 / 2 / 3). Heights
+        // are grid heights, which the rings' bow lifts near the midline, so the check runs
+        // unbowed.
         for (up, down) in [(20.9, 21.2), (19.0, 23.5)] {
             let a = AnatomyParams {
                 maxilla_attachment_height_mm: up,
