@@ -21,24 +21,25 @@ fn one_case(args: &[&str]) -> serde_json::Value {
     v["cases"][0].clone()
 }
 
-#[test]
-fn contact_augmentations_and_step_options_reach_the_solver() {
-    let base = [
+/// `lipjaw reproduce --experiment 3 --case jaw16 --json` with `extra` options.
+fn jaw16<'a>(extra: &[&'a str]) -> Vec<&'a str> {
+    let mut v = vec![
         "reproduce",
         "--experiment",
         "3",
         "--case",
         "jaw16",
-        "--level",
-        "0",
-        "--step-ms",
-        "20",
-        "--comm-ms",
-        "20",
         "--json",
     ];
+    v.extend_from_slice(extra);
+    v
+}
+
+#[test]
+fn contact_augmentations_and_step_options_reach_the_solver() {
+    let base = jaw16(&["--level", "0", "--step-ms", "20", "--comm-ms", "20"]);
     let plain = one_case(&base);
-    let mut with_pass = base.to_vec();
+    let mut with_pass = base.clone();
     with_pass.extend(["--contact-augmentations", "1"]);
     let aug = one_case(&with_pass);
     let (p, a) = (
@@ -58,25 +59,19 @@ fn a_deeper_halving_limit_carries_steps_that_the_default_refuses() {
     // Measured in session 9: with the deep attachments' edges at 21 / 21 mm (the defaults are
     // 20.9 / 21.2) one 10 ms step of jaw16 holds a cascade of lips–upper-teeth contact onsets
     // that eight halvings do not resolve; twelve do (142 solves).
-    let base = [
-        "reproduce",
-        "--experiment",
-        "3",
-        "--case",
-        "jaw16",
+    let base = jaw16(&[
         "--anatomy",
         "maxillaAttachmentHeight=21",
         "--anatomy",
         "mandibleAttachmentDepth=21",
-        "--json",
-    ];
+    ]);
     let out = lipjaw(&base);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && err.contains("maxPenetrationIncrease"),
         "the scenario no longer exhausts the default halvings: {err}"
     );
-    let mut deeper = base.to_vec();
+    let mut deeper = base.clone();
     deeper.extend(["--max-substep-depth", "12"]);
     let c = one_case(&deeper);
     assert!(c["substeps"].as_u64().unwrap() > 8, "{}", c["substeps"]);
