@@ -1029,20 +1029,12 @@ mod tests {
             worst_angle > 5.0,
             "the lip line and the loop agree everywhere ({worst_angle}°)"
         );
-        let bad = AnatomyParams {
-            oo_lip_line_rings: 1.5,
-            ..Default::default()
-        };
-        assert_eq!(
-            build_face(&bad, MeshLevel::Coarse).unwrap_err().parameter,
-            "ooLipLineRings"
-        );
     }
 
     /// `restLensHoldRings`: at 0 the rest lens's offset fades out within rings 1–2, so ring 2
     /// is pinched at the midline where the lens is tallest; held over two rings, rings 1–2 are
-    /// uniform bands around the opening (ring 2 as tall at the midline as far from it). Out of
-    /// [0, 4] it is refused by name.
+    /// uniform bands around the opening (ring 2 as tall at the midline as far from it). (Out of
+    /// [0, 4] it is refused by name: `bad_anatomy_is_refused_by_name`.)
     #[test]
     fn the_rest_lens_can_be_carried_through_the_inner_rings() {
         // Vertical extent of upper ring 2 at the midline and at 3/4 of the way to the corner.
@@ -1084,16 +1076,6 @@ mod tests {
             (h_mid - rw).abs() < 0.3,
             "ring 2 at the midline, hold 2: {h_mid} mm"
         );
-        for bad in [-0.5, 4.5, f64::NAN] {
-            let a = AnatomyParams {
-                rest_lens_hold_rings: bad,
-                ..Default::default()
-            };
-            assert_eq!(
-                build_face(&a, MeshLevel::Coarse).unwrap_err().parameter,
-                "restLensHoldRings"
-            );
-        }
     }
 
     #[test]
@@ -1155,13 +1137,40 @@ mod tests {
 
     #[test]
     fn bad_anatomy_is_refused_by_name() {
-        let a = AnatomyParams {
-            oo_ring_width_mm: 100.0,
-            ..Default::default()
-        };
-        assert_eq!(
-            build_face(&a, MeshLevel::Coarse).unwrap_err().parameter,
-            "ooRingWidth"
-        );
+        let d = AnatomyParams::default;
+        let bad = [
+            (
+                AnatomyParams {
+                    oo_ring_width_mm: 100.0,
+                    ..d()
+                },
+                "ooRingWidth",
+            ),
+            // A whole number of lip-line rings only.
+            (
+                AnatomyParams {
+                    oo_lip_line_rings: 1.5,
+                    ..d()
+                },
+                "ooLipLineRings",
+            ),
+        ]
+        .into_iter()
+        // The lens hold is a number of ring widths in [0, 4].
+        .chain([-0.5, 4.5, f64::NAN].map(|h| {
+            (
+                AnatomyParams {
+                    rest_lens_hold_rings: h,
+                    ..d()
+                },
+                "restLensHoldRings",
+            )
+        }));
+        for (a, name) in bad {
+            assert_eq!(
+                build_face(&a, MeshLevel::Coarse).unwrap_err().parameter,
+                name
+            );
+        }
     }
 }
