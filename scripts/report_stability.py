@@ -136,7 +136,7 @@ def child(spec: dict) -> dict:
     fmu = Fmu(spec["fmu_dir"])
     c = spec["case"]
     res = {"outcome": "?", "substeps": 0, "newton_iterations": 0, "internal_steps": 0,
-           "max_volume_change": 0.0, "max_penetration_mm": 0.0, "wall_s": 0.0, "t_end": 0.0, "detail": "",
+           "max_volume_change": 0.0, "max_penetration_mm": 0.0, "max_step_error_mm": 0.0, "wall_s": 0.0, "t_end": 0.0, "detail": "",
            "max_do_step_s": 0.0}
     inst = Instance(fmu)
     try:
@@ -196,6 +196,8 @@ def child(spec: dict) -> dict:
                 pen = float(o.get("diagnostics.maxPenetration", math.nan))
                 res["max_volume_change"] = max(res["max_volume_change"], vc)
                 res["max_penetration_mm"] = max(res["max_penetration_mm"], pen)
+                res["max_step_error_mm"] = max(res["max_step_error_mm"],
+                                               float(o.get("diagnostics.maxStepError", math.nan)))
                 bad = [k for k, v in o.items() if isinstance(v, float) and not math.isfinite(v)]
                 bad += [k for k, (lo, hi) in BOUNDS.items() if k in o and not (lo <= o[k] < hi)]
                 if not vc < VC_BOUND:
@@ -265,8 +267,8 @@ def main() -> int:
             for r in csv.DictReader(f):
                 for k in ("substeps", "newton_iterations", "internal_steps"):
                     r[k] = int(r[k]) if r.get(k) not in (None, "") else "–"
-                for k in ("max_volume_change", "max_penetration_mm", "wall_s", "max_do_step_s", "t_end",
-                          "drift_mm"):
+                for k in ("max_volume_change", "max_penetration_mm", "max_step_error_mm", "wall_s",
+                          "max_do_step_s", "t_end", "drift_mm"):
                     r[k] = float(r[k]) if r.get(k) not in (None, "") else math.nan
                 previous[r["case"]] = r
     for name in names:
@@ -296,7 +298,7 @@ def main() -> int:
         fresh = {r["case"]: r for r in rows}
         rows = [fresh.get(n) or previous[n] for n in allc if n in fresh or n in previous]
     fields = ["case", "outcome", "substeps", "newton_iterations", "internal_steps", "max_volume_change",
-              "max_penetration_mm", "wall_s", "max_do_step_s", "t_end", "drift_mm", "detail", "note", "params"]
+              "max_penetration_mm", "max_step_error_mm", "wall_s", "max_do_step_s", "t_end", "drift_mm", "detail", "note", "params"]
     with open(out / "stability.csv", "w", newline="") as f:
         w = csv.DictWriter(f, fieldnames=fields, extrasaction="ignore")
         w.writeheader()
@@ -307,11 +309,13 @@ def main() -> int:
          "tests/python/harness.py), one child process per case. Bounds on every accepted "
          f"communication point: outputs finite and physically bounded, max|J − 1| < {VC_BOUND}, "
          f"penetration < {PEN_BOUND} mm. Sub-steps = rejected internal steps that were halved; "
+         "worst error est. = the largest local error estimate of an accepted internal step "
+         "(`diagnostics.maxStepError`, bounded by `solver.maxStepError`, default 0.5 mm); "
          "wall = the stepping loop (initialisation excluded); worst doStep = the longest single "
          "fmi2DoStep call (what a closed loop must fit into its communication step).\n",
-         "| case | outcome | sub-steps | Newton its | internal steps | worst \\|J−1\\| | worst pen. mm | wall s | "
-         "worst doStep ms | notes |",
-         "|---|---|---|---|---|---|---|---|---|---|"]
+         "| case | outcome | sub-steps | Newton its | internal steps | worst \\|J−1\\| | worst pen. mm | "
+         "worst error est. mm | wall s | worst doStep ms | notes |",
+         "|---|---|---|---|---|---|---|---|---|---|---|"]
 
     def f3(x):
         return "–" if x is None or (isinstance(x, float) and math.isnan(x)) else f"{x:.3g}"
@@ -319,7 +323,7 @@ def main() -> int:
         notes = "; ".join(x for x in (r.get("note", ""), r.get("detail", "")) if x).replace("|", "/")
         L.append(f"| {r['case']} | {r['outcome']} | {r.get('substeps', '–')} | {r.get('newton_iterations', '–')} | "
                  f"{r.get('internal_steps', '–')} | {f3(r.get('max_volume_change'))} | {f3(r.get('max_penetration_mm'))} | "
-                 f"{f3(r.get('wall_s'))} | {f3(1e3 * r['max_do_step_s'] if 'max_do_step_s' in r else None)} | "
+                 f"{f3(r.get('max_step_error_mm'))} | {f3(r.get('wall_s'))} | {f3(1e3 * r['max_do_step_s'] if 'max_do_step_s' in r else None)} | "
                  f"{notes} |")
     (out / "stability.md").write_text("\n".join(L) + "\n")
     print(f"wrote {out / 'stability.md'} and {out / 'stability.csv'}")

@@ -102,6 +102,14 @@ pub struct SolverSettings {
     /// (default 1e-3). A step still above it after `volume_augmentations` passes is accepted
     /// (the penalty form's own volume bound, `max_volume_change`, still applies).
     pub volume_tolerance: f64,
+    /// Largest local error estimate (m) an accepted step may end with: the backward-Euler step's
+    /// distance from the explicit predictor, halved, ½·maxᵢ‖xᵢ − xₙ,ᵢ − h vₙ,ᵢ‖ (over every node;
+    /// backward Euler's local error is h²/2·ẍ, and this is (h/2)·‖vₙ₊₁ − vₙ‖). A step beyond it
+    /// is rejected and halved like one that inverts an element, so a violent event (the lips
+    /// snapping over each other or off the teeth) is taken in small steps instead of being
+    /// accepted with a large error whose velocity carries the next step into an inversion.
+    /// `f64::INFINITY` disables the check (library and CLI; the FMU takes finite values only).
+    pub max_step_error: f64,
     /// Reuse of the last factorisation: each later solve runs conjugate gradients preconditioned
     /// with it, up to this many iterations (at most [`MAX_REUSE_ITERATIONS`]), before factorising
     /// anew (0, the default: factorise at every solve). A solve that needed more than half the
@@ -161,6 +169,7 @@ impl Default for SolverSettings {
             max_penetration_increase: 1e-4,
             contact_augmentations: 0,
             max_volume_change: 0.5,
+            max_step_error: 5e-4,
             volume_augmentations: 0,
             volume_tolerance: 1e-3,
             reuse_iterations: 0,

@@ -12,9 +12,9 @@ const USAGE: &str = "usage:
                    [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
                    [--force-length] [--passive-unscaled] [--half-model|--full-model]
                    [--comm-ms X] [--max-penetration-mm X] [--max-penetration-increase-mm X]
-                   [--max-volume-change X] [--reuse-iterations N] [--reuse-tolerance X]
-                   [--contact-augmentations N] [--volume-augmentations N] [--volume-tolerance X]
-                   [--max-substep-depth N]
+                   [--max-volume-change X] [--max-step-error-mm X] [--reuse-iterations N]
+                   [--reuse-tolerance X] [--contact-augmentations N] [--volume-augmentations N]
+                   [--volume-tolerance X] [--max-substep-depth N]
                    [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
   lipjaw calibrate-jaw [--level L]
@@ -91,6 +91,7 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
     o["max_volume_change"] = r.max_volume_change.into();
     o["max_penetration_mm"] = r.max_penetration_mm.into();
     o["final_penetration_mm"] = r.final_penetration_mm.into();
+    o["max_step_error_mm"] = r.max_step_error_mm.into();
     let c = &r.counters;
     o["stages_s"] = serde_json::json!({
         "assemble": c.assemble_s, "factorize": c.factorize_s, "solve": c.solve_s,
@@ -105,7 +106,7 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
 
 /// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--tolerance X`,
 /// `--max-penetration-mm X`, `--max-penetration-increase-mm X`, `--max-volume-change X`,
-/// `--reuse-iterations N`, `--reuse-tolerance X`, `--contact-augmentations N`,
+/// `--max-step-error-mm X`, `--reuse-iterations N`, `--reuse-tolerance X`, `--contact-augmentations N`,
 /// `--volume-augmentations N`, `--volume-tolerance X`, `--max-substep-depth N`,
 /// `--anatomy name=value`, `--bulk-modulus X`, `--force-length`, `--passive-unscaled`,
 /// `--half-model` (the symmetry-plane half model), `--full-model`.
@@ -134,6 +135,9 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
         sol.max_penetration_increase = mm * 1e-3;
     }
     sol.max_volume_change = parsed(args, "--max-volume-change")?.unwrap_or(sol.max_volume_change);
+    if let Some(mm) = parsed::<f64>(args, "--max-step-error-mm")? {
+        sol.max_step_error = mm * 1e-3;
+    }
     sol.reuse_iterations = parsed(args, "--reuse-iterations")?.unwrap_or(sol.reuse_iterations);
     sol.reuse_tolerance = parsed(args, "--reuse-tolerance")?.unwrap_or(sol.reuse_tolerance);
     sol.contact_augmentations =

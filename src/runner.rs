@@ -32,6 +32,8 @@ pub struct CaseResult {
     pub max_penetration_mm: f64,
     /// Contact penetration at the end of the run (mm).
     pub final_penetration_mm: f64,
+    /// Largest local error estimate of an accepted internal step over the run (mm).
+    pub max_step_error_mm: f64,
     /// Metrics at every communication point (time s, metrics).
     pub history: Vec<(f64, LipMetrics)>,
     /// Wall time per stage and the unknown count.
@@ -117,6 +119,7 @@ pub fn run_case(
         max_volume_change: 0.0,
         max_penetration_mm: 0.0,
         final_penetration_mm: 0.0,
+        max_step_error_mm: 0.0,
         history: vec![(0.0, sim.metrics())],
         counters: StageCounters::default(),
     };
@@ -131,6 +134,7 @@ pub fn run_case(
         res.max_volume_change = res.max_volume_change.max(st.max_volume_change);
         res.max_penetration_mm = res.max_penetration_mm.max(st.max_penetration_mm);
         res.final_penetration_mm = st.max_penetration_mm;
+        res.max_step_error_mm = res.max_step_error_mm.max(st.max_step_error_mm);
         res.history
             .push(((k + 1) as f64 * comm_step, sim.metrics()));
     }

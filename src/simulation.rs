@@ -61,6 +61,9 @@ pub struct StepStats {
     pub max_volume_change: f64,
     /// Largest contact penetration at the end of the call (mm).
     pub max_penetration_mm: f64,
+    /// Largest local error estimate of the call's accepted internal steps (mm; see
+    /// [`crate::config::SolverSettings::max_step_error`]).
+    pub max_step_error_mm: f64,
 }
 
 /// Cumulative wall time per stage (s) and call counts, readable by the caller.
@@ -247,6 +250,13 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
         return Err(config_error(
             "solver.maxVolumeChange",
             format!("{dv} must be > 0 (infinite disables the check)"),
+        ));
+    }
+    let se = cfg.solver.max_step_error;
+    if se.is_nan() || se <= 0.0 {
+        return Err(config_error(
+            "solver.maxStepError",
+            format!("{se} must be > 0 (infinite disables the check)"),
         ));
     }
     if cfg.solver.max_newton_iterations == 0 {
@@ -579,6 +589,7 @@ impl Simulation {
             newton_iterations: report.newton_iterations,
             max_volume_change: report.max_volume_change,
             max_penetration_mm: pen * 1e3,
+            max_step_error_mm: report.max_step_error * 1e3,
         };
         Ok(self.last_stats)
     }

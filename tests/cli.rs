@@ -55,28 +55,37 @@ fn contact_augmentations_and_step_options_reach_the_solver() {
 }
 
 #[test]
-fn a_deeper_halving_limit_carries_steps_that_the_default_refuses() {
-    // Measured in session 9: with the deep attachments' edges at 21 / 21 mm (the defaults are
-    // 20.9 / 21.2) one 10 ms step of jaw16 holds a cascade of lips–upper-teeth contact onsets
-    // that eight halvings do not resolve; twelve do (142 solves).
+fn the_local_error_control_or_deeper_halving_carries_steps_that_fail_without() {
+    // Measured in sessions 9 and 10: with the deep attachments' edges at 21 / 21 mm (the
+    // defaults are 20.9 / 21.2) and the local error control off, one 10 ms step of jaw16 is
+    // accepted with a 1.1 mm error estimate; the next holds a cascade of lips–upper-teeth
+    // contact onsets that eight halvings do not resolve; twelve do (142 solves). With the
+    // default control (0.5 mm) the inaccurate step is halved and the run takes 52 solves.
     let base = jaw16(&[
         "--anatomy",
         "maxillaAttachmentHeight=21",
         "--anatomy",
         "mandibleAttachmentDepth=21",
     ]);
-    let out = lipjaw(&base);
+    let mut off = base.clone();
+    off.extend(["--max-step-error-mm", "inf"]);
+    let out = lipjaw(&off);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
         !out.status.success() && err.contains("maxPenetrationIncrease"),
         "the scenario no longer exhausts the default halvings: {err}"
     );
-    let mut deeper = base.clone();
+    let mut deeper = off.clone();
     deeper.extend(["--max-substep-depth", "12"]);
-    let c = one_case(&deeper);
-    assert!(c["substeps"].as_u64().unwrap() > 8, "{}", c["substeps"]);
-    let jaw = c["jaw_opening"].as_f64().unwrap();
-    assert!((jaw - 16.0).abs() < 0.5, "jaw opening {jaw} mm");
+    let controlled = one_case(&base);
+    for c in [one_case(&deeper), controlled.clone()] {
+        let jaw = c["jaw_opening"].as_f64().unwrap();
+        assert!((jaw - 16.0).abs() < 0.5, "jaw opening {jaw} mm");
+    }
+    let solves = controlled["newton_iterations"].as_u64().unwrap();
+    assert!(solves < 80, "{solves} solves with the error control");
+    let worst = controlled["max_step_error_mm"].as_f64().unwrap();
+    assert!(worst <= 0.5, "accepted local error estimate {worst} mm");
 }
 
 #[test]

@@ -188,12 +188,12 @@ fn the_half_model_follows_the_full_model_at_the_default_level() {
 }
 
 /// jaw16 with 25 ms internal and communication steps at `level`, on the half or the full model,
-/// with the increase bound `increase` and, when given, the openers ramped to `openers` and the
+/// with the increase bound and the local error bound `(increase, step_error)` and, when given, the openers ramped to `openers` and the
 /// anatomy `anatomy` (default: today's).
 fn jaw16_at_25_ms(
     level: MeshLevel,
     half_model: bool,
-    increase: f64,
+    (increase, step_error): (f64, f64),
     openers: Option<(f64, AnatomyParams)>,
 ) -> Result<lipjaw::runner::CaseResult, lipjaw::runner::RunError> {
     let mut case = scene::case(3, "jaw16").unwrap();
@@ -212,6 +212,7 @@ fn jaw16_at_25_ms(
     };
     cfg.solver.step_size = 0.025;
     cfg.solver.max_penetration_increase = increase;
+    cfg.solver.max_step_error = step_error;
     lipjaw::runner::run_case(&cfg, &case, 0.025)
 }
 
@@ -255,21 +256,24 @@ fn length_differences(h: &LipMetrics, f: &LipMetrics) -> [f64; 5] {
 /// incisor's travel: the scenario needs that deeper, faster opening (24 mm of incisor travel;
 /// today's jaw16 level, 16 mm, no longer provokes the defect unchecked: |J − 1| = 0.02), and the
 /// straight, backed lips it was found on (with today's bowed rings and margin clearance the
-/// unchecked run stays at |J − 1| = 0.027).
+/// unchecked run stays at |J − 1| = 0.027). The local error control (`solver.max_step_error`,
+/// session 10) halves the same steps on its own, so the defect is provoked with both off, and
+/// each bound alone carries the half model.
 #[test]
 fn the_half_model_follows_the_full_model_at_large_steps() {
-    let run = |half_model, increase| {
+    let run = |half_model, bounds| {
         jaw16_at_25_ms(
             MeshLevel::Coarse,
             half_model,
-            increase,
+            bounds,
             Some((0.21875, straight_backed_lips())),
         )
     };
-    let default = SimulationConfig::default().solver.max_penetration_increase;
+    let solver = SimulationConfig::default().solver;
+    let default = (solver.max_penetration_increase, solver.max_step_error);
     // Unchecked, the outcome is chaotic (round-off decides): an inflated volume change or a
     // discard on a contact 0.9 mm deep.
-    let unchecked = run(true, f64::INFINITY);
+    let unchecked = run(true, (f64::INFINITY, f64::INFINITY));
     assert!(
         unchecked
             .as_ref()
@@ -277,6 +281,17 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
         "the scenario no longer provokes the defect: |J - 1| = {:?}",
         unchecked.map(|r| r.max_volume_change)
     );
+    for alone in [
+        (solver.max_penetration_increase, f64::INFINITY),
+        (f64::INFINITY, solver.max_step_error),
+    ] {
+        let r = run(true, alone).unwrap();
+        assert!(
+            r.max_volume_change < 0.05,
+            "{alone:?}: |J - 1| = {}",
+            r.max_volume_change
+        );
+    }
     let (half, full) = (run(true, default).unwrap(), run(false, default).unwrap());
     for r in [&half, &full] {
         assert!(
@@ -307,8 +322,9 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
 /// model ended at |J − 1| = 0.089 against the full model's 0.022.
 #[test]
 fn the_half_model_follows_the_full_model_at_large_steps_at_the_default_level() {
-    let increase = SimulationConfig::default().solver.max_penetration_increase;
-    let run = |half_model| jaw16_at_25_ms(MeshLevel::Default, half_model, increase, None).unwrap();
+    let solver = SimulationConfig::default().solver;
+    let bounds = (solver.max_penetration_increase, solver.max_step_error);
+    let run = |half_model| jaw16_at_25_ms(MeshLevel::Default, half_model, bounds, None).unwrap();
     let (half, full) = (run(true), run(false));
     for r in [&half, &full] {
         assert!(

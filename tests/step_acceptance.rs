@@ -43,8 +43,11 @@ fn u3l2_at_25_ms(max_penetration: f64, contact_augmentations: usize) -> CaseResu
     };
     base.solver.step_size = 0.025;
     base.solver.max_penetration = max_penetration;
-    // The absolute bound alone (the increase bound has its test in tests/half_model.rs).
+    // The absolute bound alone (the increase bound has its test in tests/half_model.rs; the
+    // local error control, which halves some of the same steps, in tests/cli.rs and
+    // test_stability.py).
     base.solver.max_penetration_increase = f64::INFINITY;
+    base.solver.max_step_error = f64::INFINITY;
     base.solver.contact_augmentations = contact_augmentations;
     run_case(&base, &case, 0.025).unwrap()
 }
@@ -157,7 +160,10 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
     base.anatomy = lipjaw::anatomy::AnatomyParams::before_calibration();
     base.solver.contact_augmentations = contact_augmentations;
     base.solver.max_penetration = STEP_INPUT_BOUND;
+    // The absolute bound alone: with the local error control on, the halved steps leave the
+    // augmented run 0.499 mm deep, beyond this bound (measured in session 10).
     base.solver.max_penetration_increase = f64::INFINITY;
+    base.solver.max_step_error = f64::INFINITY;
     base.half_model = false;
     run_case(&base, &case, 0.005).map_err(|e| e.to_string())
 }

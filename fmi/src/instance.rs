@@ -666,13 +666,14 @@ impl Instance {
                         self.time = t + h;
                         self.state = State::StepComplete;
                         let msg = format!(
-                            "t = {}: {} internal steps, {} halved, {} Newton iterations, max |J-1| = {:.3e}, max penetration = {:.3e} mm; since instantiation {} factorisations, {} reused",
+                            "t = {}: {} internal steps, {} halved, {} Newton iterations, max |J-1| = {:.3e}, max penetration = {:.3e} mm, max local error estimate = {:.3e} mm; since instantiation {} factorisations, {} reused",
                             self.time,
                             stats.internal_steps,
                             stats.substeps,
                             stats.newton_iterations,
                             stats.max_volume_change,
                             stats.max_penetration_mm,
+                            stats.max_step_error_mm,
                             counters.factorizations,
                             counters.reused_solves
                         );

@@ -174,6 +174,7 @@ pub fn config_from_values(
             | Parameter::MaxPenetration
             | Parameter::MaxPenetrationIncrease
             | Parameter::MaxVolumeChange
+            | Parameter::MaxStepError
             | Parameter::VolumeTolerance => strict(r > 0.0, "positive")?,
             Parameter::Tolerance | Parameter::ReuseTolerance => {
                 strict(r > 0.0 && r < 1.0, "in (0, 1)")?

@@ -237,6 +237,8 @@ pub enum Output {
     MaxVolumeChange,
     /// Largest contact penetration at the end of the last communication step (mm).
     MaxPenetration,
+    /// Largest local error estimate of the last communication step's internal steps (mm).
+    MaxStepError,
 }
 
 impl Output {
@@ -251,12 +253,13 @@ impl Output {
         Output::JawOpening,
     ];
     /// The diagnostics block (2100 + position), in value-reference order.
-    pub const DIAGNOSTICS: [Output; 5] = [
+    pub const DIAGNOSTICS: [Output; 6] = [
         Output::NewtonIterations,
         Output::Substeps,
         Output::InternalSteps,
         Output::MaxVolumeChange,
         Output::MaxPenetration,
+        Output::MaxStepError,
     ];
 
     /// The output's value for a posture's metrics and the last communication step's statistics.
@@ -276,6 +279,7 @@ impl Output {
             Output::InternalSteps => count(s.internal_steps),
             Output::MaxVolumeChange => Value::Real(s.max_volume_change),
             Output::MaxPenetration => Value::Real(s.max_penetration_mm),
+            Output::MaxStepError => Value::Real(s.max_step_error_mm),
         }
     }
 }
@@ -351,6 +355,8 @@ pub enum Parameter {
     VolumeTolerance,
     /// `solver.maxSubstepDepth`.
     MaxSubstepDepth,
+    /// `solver.maxStepError`.
+    MaxStepError,
 }
 
 impl Parameter {
@@ -379,7 +385,7 @@ impl Parameter {
         Parameter::RayleighBeta,
     ];
     /// Solver block (3300 + position).
-    pub const SOLVER: [Parameter; 13] = [
+    pub const SOLVER: [Parameter; 14] = [
         Parameter::StepSize,
         Parameter::FullNewton,
         Parameter::Tolerance,
@@ -393,6 +399,7 @@ impl Parameter {
         Parameter::VolumeAugmentations,
         Parameter::VolumeTolerance,
         Parameter::MaxSubstepDepth,
+        Parameter::MaxStepError,
     ];
 
     /// The parameter's value in a configuration. `mesh.level` is the level's integer.
@@ -446,6 +453,7 @@ impl Parameter {
             Parameter::MaxSubstepDepth => {
                 I(i32::try_from(c.solver.max_substep_depth).unwrap_or(i32::MAX))
             }
+            Parameter::MaxStepError => R(c.solver.max_step_error * 1e3),
         }
     }
 
@@ -520,6 +528,7 @@ impl Parameter {
                 c.solver.max_substep_depth =
                     usize::try_from(i).map_err(|_| format!("halving depth {i} is negative"))?
             }
+            Parameter::MaxStepError => c.solver.max_step_error = r * 1e-3,
         }
         Ok(())
     }
@@ -912,6 +921,15 @@ fn output(o: Output, vr: u32) -> Variable {
             Some(0.0),
             "Largest contact penetration at the end of the last communication step",
         ),
+        Output::MaxStepError => (
+            "diagnostics.maxStepError",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            Some(0.0),
+            "Largest local error estimate of the last communication step's accepted internal steps (see solver.maxStepError)",
+        ),
     };
     Variable {
         name: name.into(),
@@ -1184,6 +1202,15 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some(0.0),
             Some(20.0),
             "Deepest halving of a rejected internal step (up to 2^depth sub-steps per solver.stepSize) before fmi2DoStep returns fmi2Discard",
+        ),
+        Parameter::MaxStepError => info(
+            "solver.maxStepError",
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            Some(0.0),
+            None,
+            "Local error control: a step whose estimate 0.5 max|x - x_n - h v_n| over the nodes (backward Euler's h^2/2 |a|) exceeds this (> 0) is rejected and halved",
         ),
     }
 }

@@ -58,6 +58,7 @@ const RELEASED: &[(&str, u32)] = &[
     ("diagnostics.internalSteps", 2102),
     ("diagnostics.maxVolumeChange", 2103),
     ("diagnostics.maxPenetration", 2104),
+    ("diagnostics.maxStepError", 2105),
     ("scene.jaw", 3000),
     ("scene.lipLipContact", 3001),
     ("scene.lipTeethContact", 3002),
@@ -100,6 +101,7 @@ const RELEASED: &[(&str, u32)] = &[
     ("solver.tolerance", 3302),
     ("solver.maxNewtonIterations", 3303),
     ("solver.maxSubstepDepth", 3312),
+    ("solver.maxStepError", 3313),
 ];
 
 type Attrs = HashMap<String, String>;

@@ -110,6 +110,13 @@ pub enum StepError {
         /// Its volume change.
         change: f64,
     },
+    /// A step's local error estimate exceeded `SolverSettings::max_step_error`.
+    StepErrorEstimate {
+        /// The node with the largest estimate.
+        node: usize,
+        /// Its estimate (m).
+        estimate: f64,
+    },
     /// The linear system could not be solved.
     Linear(LinearSolveError),
     /// An input (step size, load, activation) is invalid.
@@ -153,6 +160,11 @@ impl std::fmt::Display for StepError {
                 f,
                 "element {element} changes its volume by {:.1} % (solver.maxVolumeChange)",
                 change * 1e2
+            ),
+            StepError::StepErrorEstimate { node, estimate } => write!(
+                f,
+                "local error estimate {:.3} mm at node {node} (solver.maxStepError)",
+                estimate * 1e3
             ),
             StepError::Linear(e) => write!(f, "{e}"),
             StepError::Input { what } => write!(f, "invalid input: {what}"),

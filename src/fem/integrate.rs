@@ -11,8 +11,9 @@
 //! with a backtracking line search on ‖R‖ until ‖R‖ ≤ tol·‖R₀‖.
 //!
 //! A step attempt is rejected when an element inverts (det F ≤ 0 at a Gauss point), Newton fails,
-//! the linear solve fails, a value is not finite or (linearly implicit) a contact penetrates
-//! deeper than `SolverSettings::max_penetration`; the attempt is rolled back exactly (positions,
+//! the linear solve fails, a value is not finite, (linearly implicit) a contact penetrates
+//! deeper than `SolverSettings::max_penetration`, or the step's local error estimate
+//! ½·maxᵢ‖xᵢ − xₙ,ᵢ − h vₙ,ᵢ‖ exceeds `SolverSettings::max_step_error`; the attempt is rolled back exactly (positions,
 //! coordinates and contributor states are restored from copies) and replaced by two half steps,
 //! down to `SolverSettings::max_substep_depth`. Prescribed positions move linearly over the step.
 
@@ -82,6 +83,7 @@ impl Model {
             total.max_volume_change = r.max_volume_change;
             total.min_det_f = r.min_det_f;
             total.dropped_hessian_blocks += r.dropped_hessian_blocks;
+            total.max_step_error = total.max_step_error.max(r.max_step_error);
         }
         Ok(total)
     }
@@ -279,6 +281,11 @@ impl Model {
                 }
             }
         }
+        let (node, estimate) = self.local_error_estimate(h);
+        if estimate > self.settings.max_step_error {
+            return Err(StepError::StepErrorEstimate { node, estimate });
+        }
+        report.max_step_error = report.max_step_error.max(estimate);
         // Accept.
         let inv_h = 1.0 / h;
         for i in 0..self.x.len() {
@@ -294,6 +301,19 @@ impl Model {
             c.accept_step(&self.x);
         }
         Ok(())
+    }
+
+    /// The node with the largest local error estimate ½‖x − xₙ − h vₙ‖ of the step just solved,
+    /// and the estimate (m): see `SolverSettings::max_step_error`.
+    fn local_error_estimate(&self, h: f64) -> (usize, f64) {
+        let mut worst = (0, 0.0f64);
+        for (i, ((x, xn), vn)) in self.x.iter().zip(&self.x_n).zip(&self.v_n).enumerate() {
+            let e = 0.5 * (x - xn - vn * h).norm();
+            if e > worst.1 {
+                worst = (i, e);
+            }
+        }
+        worst
     }
 
     /// Largest |x − x_iter| over the nodes (m) and |q − q_iter| over the rigid coordinates: the

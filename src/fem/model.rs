@@ -249,6 +249,9 @@ pub struct StepReport {
     pub min_det_f: f64,
     /// Contributor Hessian blocks dropped because their node pair was not declared.
     pub dropped_hessian_blocks: usize,
+    /// Largest local error estimate of an accepted (sub-)step (m; see
+    /// `SolverSettings::max_step_error`).
+    pub max_step_error: f64,
 }
 
 /// How the residual is formed.
