@@ -13,9 +13,10 @@
 //! A step attempt is rejected when an element inverts (det F ≤ 0 at a Gauss point), Newton fails,
 //! the linear solve fails, a value is not finite, (linearly implicit) a contact penetrates
 //! deeper than `SolverSettings::max_penetration`, or the step's local error estimate
-//! ½·maxᵢ‖xᵢ − xₙ,ᵢ − h vₙ,ᵢ‖ exceeds `SolverSettings::max_step_error`; the attempt is rolled back exactly (positions,
-//! coordinates and contributor states are restored from copies) and replaced by two half steps,
-//! down to `SolverSettings::max_substep_depth`. Prescribed positions move linearly over the step.
+//! ½·maxᵢ‖xᵢ − xₙ,ᵢ − h vₙ,ᵢ‖ exceeds `SolverSettings::max_step_error`; the attempt is rolled
+//! back exactly (positions, coordinates and contributor states are restored from copies) and
+//! replaced by two half steps, down to `SolverSettings::max_substep_depth`. Prescribed positions
+//! move linearly over the step.
 
 // Index loops over nodes, Gauss points and components read like the formulas they implement;
 // `!(d > 0.0)` deliberately treats NaN as a failure.
