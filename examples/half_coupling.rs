@@ -2,7 +2,8 @@
 //! half alone, the lower half alone and both (all layers, the paper's protocol), with and
 //! without lip–lip contact, and prints Pu, Pl, W, H, A.
 //! usage: `cargo run --release --example half_coupling -- LEVEL [anatomyName=value ...]`
-//! (environment: CASES, comma-separated case names of experiments 1–2, default experiment 2's).
+//! (environment: CASES, comma-separated case names of experiments 1–2, default experiment 2's;
+//! FRONT prints the most anterior upper-lip node; NOTEETH leaves the lip–teeth contact out).
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::scene::{LipHalf, find_case};
 
@@ -28,6 +29,9 @@ fn main() {
             ] {
                 let mut c = case.clone();
                 c.scene.lip_lip_contact = contact;
+                if std::env::var("NOTEETH").is_ok() {
+                    c.scene.lip_teeth_contact = false;
+                }
                 if let Some(h) = keep {
                     c.oo_sets.retain(|s| s.half == h);
                 }
