@@ -15,18 +15,15 @@ use lipjaw::simulation::Simulation;
 
 /// Smallest det(∂x/∂X) over the eight corners of hexahedron `e` (trilinear map).
 fn corner_j(rest: &[Vec3], x: &[Vec3], e: &[usize; 8]) -> f64 {
-    use lipjaw::mesh::HEX_NODE_COORDS as C;
+    use lipjaw::fem::hex8::shape_gradients;
+    use lipjaw::mesh::HEX_NODE_COORDS;
     let mut worst = f64::INFINITY;
-    for p in C {
+    for p in HEX_NODE_COORDS {
+        let grads = shape_gradients(&p);
         let jac = |pos: &[Vec3]| {
             let mut m = lipjaw::nalgebra::Matrix3::<f64>::zeros();
-            for (a, c) in C.iter().enumerate() {
+            for (a, g) in grads.iter().enumerate() {
                 let n = pos[e[a]];
-                let g = [
-                    c[0] * (1. + c[1] * p[1]) * (1. + c[2] * p[2]) / 8.,
-                    c[1] * (1. + c[0] * p[0]) * (1. + c[2] * p[2]) / 8.,
-                    c[2] * (1. + c[0] * p[0]) * (1. + c[1] * p[1]) / 8.,
-                ];
                 for i in 0..3 {
                     for j in 0..3 {
                         m[(i, j)] += n[i] * g[j];

@@ -106,8 +106,8 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
 
 /// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--tolerance X`,
 /// `--max-penetration-mm X`, `--max-penetration-increase-mm X`, `--max-volume-change X`,
-/// `--max-step-error-mm X`, `--reuse-iterations N`, `--reuse-tolerance X`, `--contact-augmentations N`,
-/// `--volume-augmentations N`, `--volume-tolerance X`, `--max-substep-depth N`,
+/// `--max-step-error-mm X`, `--reuse-iterations N`, `--reuse-tolerance X`,
+/// `--contact-augmentations N`, `--volume-augmentations N`, `--volume-tolerance X`, `--max-substep-depth N`,
 /// `--anatomy name=value`, `--bulk-modulus X`, `--force-length`, `--passive-unscaled`,
 /// `--half-model` (the symmetry-plane half model), `--full-model`.
 fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), String> {

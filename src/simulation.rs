@@ -231,33 +231,21 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
     if m.muscle.lambda_star <= 1.0 {
         return Err(config_error("material.lambdaStar", "must be > 1"));
     }
-    let bound = cfg.solver.max_penetration;
-    if bound.is_nan() || bound <= 0.0 {
-        return Err(config_error(
-            "solver.maxPenetration",
-            format!("{bound} must be > 0 (infinite disables the check)"),
-        ));
-    }
-    let inc = cfg.solver.max_penetration_increase;
-    if inc.is_nan() || inc <= 0.0 {
-        return Err(config_error(
-            "solver.maxPenetrationIncrease",
-            format!("{inc} must be > 0 (infinite disables the check)"),
-        ));
-    }
-    let dv = cfg.solver.max_volume_change;
-    if dv.is_nan() || dv <= 0.0 {
-        return Err(config_error(
-            "solver.maxVolumeChange",
-            format!("{dv} must be > 0 (infinite disables the check)"),
-        ));
-    }
-    let se = cfg.solver.max_step_error;
-    if se.is_nan() || se <= 0.0 {
-        return Err(config_error(
-            "solver.maxStepError",
-            format!("{se} must be > 0 (infinite disables the check)"),
-        ));
+    // Acceptance bounds of a step: positive, or infinite to disable the check.
+    let s = &cfg.solver;
+    let bounds = [
+        ("solver.maxPenetration", s.max_penetration),
+        ("solver.maxPenetrationIncrease", s.max_penetration_increase),
+        ("solver.maxVolumeChange", s.max_volume_change),
+        ("solver.maxStepError", s.max_step_error),
+    ];
+    for (name, v) in bounds {
+        if v.is_nan() || v <= 0.0 {
+            return Err(config_error(
+                name,
+                format!("{v} must be > 0 (infinite disables the check)"),
+            ));
+        }
     }
     if cfg.solver.max_newton_iterations == 0 {
         return Err(config_error("solver.maxNewtonIterations", "must be ≥ 1"));

@@ -188,8 +188,8 @@ fn the_half_model_follows_the_full_model_at_the_default_level() {
 }
 
 /// jaw16 with 25 ms internal and communication steps at `level`, on the half or the full model,
-/// with the increase bound and the local error bound `(increase, step_error)` and, when given, the openers ramped to `openers` and the
-/// anatomy `anatomy` (default: today's).
+/// with the increase bound and the local error bound `(increase, step_error)` and, when given,
+/// the openers ramped to `openers` and the anatomy `anatomy` (default: today's).
 fn jaw16_at_25_ms(
     level: MeshLevel,
     half_model: bool,
