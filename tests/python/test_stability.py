@@ -317,4 +317,5 @@ def test_local_error_control_carries_the_fast_ramp(fmu):
                     "case": dict(case, params={**case["params"], "solver.maxStepError": 1e9})})
     assert off["outcome"] == "Discard (clean)", f"{off['outcome']}: {off['detail']}"
     assert "inverted" in off["detail"], off["detail"]
-    assert off["max_step_error_mm"] < 1e9
+    # The inaccurate step was accepted before the discard (measured 1.39 mm).
+    assert off["max_step_error_mm"] > bound, off["max_step_error_mm"]
