@@ -83,6 +83,17 @@ def model_defaults(xml_path: pathlib.Path) -> dict[str, float]:
     return out
 
 
+def model_boxes(xml_path: pathlib.Path) -> dict[str, tuple[float, float]]:
+    """Every anatomy parameter's validated range [min, max] from modelDescription.xml."""
+    out = {}
+    for sv in ET.parse(xml_path).getroot().iter("ScalarVariable"):
+        name = sv.get("name", "")
+        real = sv.find("Real")
+        if name.startswith("anatomy.") and real is not None and "min" in real.attrib:
+            out[name.removeprefix("anatomy.")] = (float(real.get("min")), float(real.get("max")))
+    return out
+
+
 def reproduce_json(exe: str, level: int, exp: int, anatomy: dict, case: str | None = None):
     """`lipjaw reproduce --json` of one experiment (or one of its cases), parsed; None if the
     run fails."""
@@ -126,6 +137,8 @@ class Problem:
         self.out.mkdir(parents=True, exist_ok=True)
         self.log = self.out / "evaluations.csv"
         self.cache: dict[tuple, tuple] = {}
+        #: The findings (ids) that hold at each evaluated point (with a findings weight).
+        self.held: dict[tuple, set[str]] = {}
         self.n_eval = 0
         #: Cost per finding of experiments 1-2 that fails (0: findings ignored, and every case
         #: runs in its own process).
@@ -179,6 +192,7 @@ class Problem:
         self.n_eval += 1
         self.write(anat, r, table, rows, held, tag, time.perf_counter() - t0)
         self.cache[key] = (r, table)
+        self.held[key] = held
         return r, table
 
     def rms(self, table, exp):
@@ -287,11 +301,65 @@ def compass_search(evaluate, z0: np.ndarray, sweeps: int, h: float, h_min: float
     return cost, z, payload
 
 
+def sensitivity(pb: Problem, z0: np.ndarray, h: float) -> str:
+    """One-at-a-time screen: every parameter moved by ±h of its box from the start point, the
+    others held; returns a Markdown table of the findings gained and lost against the start,
+    each experiment's RMS per metric and upper 3 + lower 2's metrics."""
+    case = (2, "U3L2")
+
+    def cells(table):
+        return {m: o for e, n, m, o, _ in table if (e, n) == case}
+
+    def row(label, r, table, held):
+        rms = [pb.rms(table, e) for e in (1, 2)]
+        c = cells(table)
+        base = pb.held[tuple(np.round(z0, 9))]
+        gained, lost = sorted(held - base), sorted(base - held)
+        failed = any(o is None for *_, o, _ in table)
+        return (
+            f"| {label} | {'run failed' if failed else len(held)} | {', '.join(gained) or '–'} "
+            f"| {', '.join(lost) or '–'} | "
+            + " | ".join("/".join(f"{x[m]:.2f}" for m in METRICS) for x in rms)
+            + " | "
+            + "/".join("–" if c.get(m) is None else f"{c[m]:.2f}" for m in METRICS)
+            + " |"
+        )
+
+    r0, t0 = pb.evaluate(z0, "start")
+    lines = [
+        f"Findings of experiments 1-2 that hold (of {N_FINDINGS}), gained and lost against the "
+        f"start point; RMS Pu/Pl/W/H/A per experiment; {case[1]}'s Pu/Pl/W/H/A (mm, mm²). Mesh "
+        f"level {pb.level}; each parameter moved by ±{h:g} of its box, the others at the start.",
+        "",
+        "Holding at the start: " + ", ".join(sorted(pb.held[tuple(np.round(z0, 9))])) + ".",
+        "",
+        "| anatomy | held | gained | lost | RMS exp. 1 | RMS exp. 2 | " + case[1] + " |",
+        "|---|---|---|---|---|---|---|",
+        row("start", r0, t0, pb.held[tuple(np.round(z0, 9))]),
+    ]
+    for j, name in enumerate(pb.names):
+        for sign in (-1.0, 1.0):
+            z = z0.copy()
+            z[j] = min(1.0, max(0.0, z0[j] + sign * h))
+            if z[j] == z0[j]:
+                continue
+            r, t = pb.evaluate(z, f"s{j}{'+' if sign > 0 else '-'}")
+            value = pb.anatomy(z)[name]
+            lines.append(row(f"{name} = {value:.4g}", r, t, pb.held[tuple(np.round(z, 9))]))
+    return "\n".join(lines) + "\n"
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--level", type=int, default=0)
     ap.add_argument("--jobs", type=int, default=2)
-    ap.add_argument("--method", choices=["compass", "lm"], default="compass")
+    ap.add_argument(
+        "--method",
+        choices=["compass", "lm", "oat"],
+        default="compass",
+        help="compass search, Levenberg-Marquardt, or a one-at-a-time sensitivity screen "
+        "(oat: needs --findings-weight > 0; writes OUT/sensitivity.md)",
+    )
     ap.add_argument("--iterations", type=int, default=5, help="LM iterations or compass sweeps")
     ap.add_argument(
         "--fd-step",
@@ -325,12 +393,19 @@ def main() -> int:
     ap.add_argument(
         "--model-description", default=str(ROOT / "target/fmu/modelDescription.xml")
     )
+    ap.add_argument(
+        "--all-anatomy",
+        action="store_true",
+        help="every anatomy parameter of the FMU free, in its validated range (for --method oat)",
+    )
     a = ap.parse_args()
     params = {}
     for p in a.param:
         name, box = p.split("=")
         lo, hi = (float(x) for x in box.split(":"))
         params[name] = (lo, hi)
+    if a.all_anatomy:
+        params = {**model_boxes(pathlib.Path(a.model_description)), **params}
     a.params = params or DEFAULT_PARAMS
     pb = Problem(a)
     start = model_defaults(pathlib.Path(a.model_description))
@@ -341,6 +416,13 @@ def main() -> int:
             sys.exit(f"no start value for {n}: give --start {n}=VALUE")
         z0.append((start[n] - lo) / (hi - lo))
     z0 = np.clip(np.array(z0), 0.0, 1.0)
+    if a.method == "oat":
+        if a.findings_weight <= 0.0:
+            sys.exit("--method oat needs --findings-weight > 0 (it reports the findings)")
+        md = sensitivity(pb, z0, a.fd_step)
+        (pb.out / "sensitivity.md").write_text(md)
+        print(md)
+        return 0
     solver = compass_search if a.method == "compass" else levenberg_marquardt
     cost, z, table = solver(pb.evaluate, z0, a.iterations, a.fd_step)
     best = {

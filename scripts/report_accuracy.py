@@ -171,6 +171,8 @@ def child(spec: dict) -> None:
             "internal_steps": sum(h.get("diagnostics.internalSteps", [0])[1:]),
             "max_volume_change": max(h.get("diagnostics.maxVolumeChange", [math.nan])),
             "max_penetration_mm": max(h.get("diagnostics.maxPenetration", [math.nan])),  # mm
+            # The largest local error estimate of an accepted internal step (mm).
+            "max_step_error_mm": max(h.get("diagnostics.maxStepError", [math.nan])),
         }
     except Exception as e:  # a failed combination is a result, not a crash of the report
         msg = f"{type(e).__name__}: {e}"
@@ -353,6 +355,7 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> i
                    "substeps": d.get("substeps", ""), "internal_steps": d.get("internal_steps", ""),
                    "max_volume_change": d.get("max_volume_change", math.nan),
                    "max_penetration_mm": d.get("max_penetration_mm", math.nan),
+                   "max_step_error_mm": d.get("max_step_error_mm", math.nan),
                    "is_reference": c == ref, "is_default": c.is_default()}
             v = d.get("final", {})
             for m in ALL_METRICS:
@@ -428,7 +431,9 @@ def markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick) 
              "500 ms run (instantiate to terminate), peak RSS = the child's own ru_maxrss (includes "
              "the Python interpreter with fmpy and numpy). Error columns: value − reference (mm, "
              "A in mm²); `max err` = largest |error| over Pu, Pl, W, H (and the jaw opening in "
-             "experiment 3). P = on the Pareto front of (wall, max err vs reference).\n")
+             "experiment 3). `err est` = the largest local error estimate of an accepted internal "
+             "step (`diagnostics.maxStepError`, mm; steps above `solver.maxStepError` are halved). "
+             "P = on the Pareto front of (wall, max err vs reference).\n")
     for case in cases:
         if case not in ref_used:
             continue
@@ -437,19 +442,20 @@ def markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick) 
                                              "the finest combination that did is used)")
         L.append(f"\n## {case}: reference {ref.label}{note}\n")
         L.append("| combination | wall s | RSS MB | Newton its | sub | max\\|J−1\\| | pen mm | "
-                 "Pu | Pl | W | H | A | jaw | max err vs ref | max err vs paper | P |")
-        L.append("|" + "---|" * 17)
+                 "err est mm | Pu | Pl | W | H | A | jaw | max err vs ref | max err vs paper | P |")
+        L.append("|" + "---|" * 18)
         rr = [r for r in rows if r["case"] == case]
         rr.sort(key=lambda r: (r["wall_s"] if r["status"] == "ok" else math.inf))
         for r in rr:
             name = r["label"] + (" **(default)**" if r["is_default"] else "") + (" *(ref)*" if r["is_reference"] else "")
             if r["status"] != "ok":
-                L.append(f"| {name} | failed: {r['status'][:80]} |" + " |" * 15)
+                L.append(f"| {name} | failed: {r['status'][:80]} |" + " |" * 16)
                 continue
             vals = " | ".join(f"{fmt(r[m])} ({fmt(r['err_ref_' + m], '+.2g')})" if m != "jaw_opening" or SCENES[case] == 3
                               else "–" for m in ALL_METRICS)
             L.append(f"| {name} | {fmt(r['wall_s'])} | {fmt(r['peak_rss_mb'], '.0f')} | {r['newton_iterations']} | "
-                     f"{r['substeps']} | {fmt(r['max_volume_change'])} | {fmt(r['max_penetration_mm'])} | {vals} | "
+                     f"{r['substeps']} | {fmt(r['max_volume_change'])} | {fmt(r['max_penetration_mm'])} | "
+                     f"{fmt(r['max_step_error_mm'])} | {vals} | "
                      f"{fmt(r['err_ref_max_mm'])} | {fmt(r['err_paper_max_mm'])} | {'P' if r['pareto'] else ''} |")
     if conv_lines:
         L.append("\n## Convergence: the two finest against the reference\n")

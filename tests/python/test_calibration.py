@@ -87,3 +87,53 @@ def test_compass_search_crosses_a_jump_that_stops_a_gradient_method():
     cost_cs, z, _ = ca.compass_search(evaluate, np.array([0.3]), 20, 0.25)
     assert cost_lm == 4.0
     assert cost_cs < 1.0 and z[0] == 1.0
+
+
+def test_model_boxes_are_the_validated_ranges_and_hold_the_defaults(fmu):
+    xml = fmu.dir / "modelDescription.xml"
+    boxes, start = ca.model_boxes(xml), ca.model_defaults(xml)
+    assert boxes["mouthWidth"] == (35.0, 70.0)
+    assert set(boxes) == set(start)
+    for name, (lo, hi) in boxes.items():
+        assert lo < hi and lo <= start[name] <= hi, name
+
+
+class _FakeProblem:
+    """Two parameters in the unit box; finding `e1.a` holds while z0 < 0.6 and `e2.b` while
+    z1 > 0.4; every metric of every cell equals z0 + z1."""
+
+    level = 1
+    names = ["p", "q"]
+
+    def __init__(self):
+        self.held = {}
+        self.calls = []
+
+    def anatomy(self, z):
+        return {"p": 10.0 * z[0], "q": 10.0 * z[1]}
+
+    def evaluate(self, z, tag):
+        self.calls.append(tag)
+        held = ({"exp1.a"} if z[0] < 0.6 else set()) | ({"exp2.b"} if z[1] > 0.4 else set())
+        self.held[tuple(np.round(z, 9))] = held
+        table = [(2, "U3L2", m, float(z[0] + z[1]), 0.0) for m in ca.METRICS]
+        return np.zeros(1), table
+
+    def rms(self, table, exp):
+        return {m: 0.0 for m in ca.METRICS}
+
+
+def test_sensitivity_reports_the_findings_gained_and_lost_one_parameter_at_a_time():
+    pb = _FakeProblem()
+    md = ca.sensitivity(pb, np.array([0.5, 1.0]), 0.2)
+    rows = [line for line in md.splitlines() if line.startswith("| ")][1:]
+    # start, p − 0.2, p + 0.2, q − 0.2 (q + 0.2 leaves the box and is skipped)
+    assert pb.calls == ["start", "s0-", "s0+", "s1-"]
+    assert [r.split(" | ")[0] for r in rows] == ["| start", "| p = 3", "| p = 7", "| q = 8"]
+    start, p_lo, p_hi, q_lo = (r.split(" | ") for r in rows)
+    assert start[1:4] == ["2", "–", "–"]
+    assert p_lo[1:4] == ["2", "–", "–"]
+    assert p_hi[1:4] == ["1", "–", "exp1.a"]  # lost when p rises past 6
+    assert "Holding at the start: exp1.a, exp2.b." in md
+    assert q_lo[1:4] == ["2", "–", "–"]
+    assert p_hi[-1].startswith("1.70/1.70")  # U3L2's metrics at that point
