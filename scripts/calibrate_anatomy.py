@@ -9,7 +9,9 @@ number of cases. `--findings-weight w` adds w per failing finding of the two exp
 Two methods: a compass (coordinate) search, the default, derivative-free, which follows the cost
 across the jumps where a lip point comes into contact and W changes by millimetres; and
 Levenberg–Marquardt with a forward-difference Jacobian (step `--fd-step` of each box width),
-which those jumps stall.
+which those jumps stall. `--method oat` is no fit but a one-at-a-time sensitivity screen: each
+parameter moved by ±`--fd-step` of its box, the findings gained and lost written to
+`<out>/sensitivity.md` (`--all-anatomy` frees every anatomy parameter in its validated range).
 
 Every case is one `lipjaw reproduce --experiment E --case NAME --json` process (the in-process
 simulator, the code the FMU runs), `--jobs` at a time; with a findings weight each experiment is
@@ -83,6 +85,11 @@ def model_defaults(xml_path: pathlib.Path) -> dict[str, float]:
     return out
 
 
+def point_key(z: np.ndarray) -> tuple:
+    """The cache key of a point of the unit box."""
+    return tuple(np.round(z, 9))
+
+
 def model_boxes(xml_path: pathlib.Path) -> dict[str, tuple[float, float]]:
     """Every anatomy parameter's validated range [min, max] from modelDescription.xml."""
     out = {}
@@ -148,7 +155,7 @@ class Problem:
         return {n: float(v) for n, v in zip(self.names, self.lo + z * (self.hi - self.lo))}
 
     def evaluate(self, z: np.ndarray, tag: str) -> tuple[np.ndarray, list]:
-        key = tuple(np.round(z, 9))
+        key = point_key(z)
         if key in self.cache:
             return self.cache[key]
         anat = self.anatomy(z)
@@ -313,7 +320,6 @@ def sensitivity(pb: Problem, z0: np.ndarray, h: float) -> str:
     def row(label, r, table, held):
         rms = [pb.rms(table, e) for e in (1, 2)]
         c = cells(table)
-        base = pb.held[tuple(np.round(z0, 9))]
         gained, lost = sorted(held - base), sorted(base - held)
         failed = any(o is None for *_, o, _ in table)
         return (
@@ -326,16 +332,17 @@ def sensitivity(pb: Problem, z0: np.ndarray, h: float) -> str:
         )
 
     r0, t0 = pb.evaluate(z0, "start")
+    base = pb.held[point_key(z0)]
     lines = [
         f"Findings of experiments 1-2 that hold (of {N_FINDINGS}), gained and lost against the "
         f"start point; RMS Pu/Pl/W/H/A per experiment; {case[1]}'s Pu/Pl/W/H/A (mm, mm²). Mesh "
         f"level {pb.level}; each parameter moved by ±{h:g} of its box, the others at the start.",
         "",
-        "Holding at the start: " + ", ".join(sorted(pb.held[tuple(np.round(z0, 9))])) + ".",
+        "Holding at the start: " + ", ".join(sorted(base)) + ".",
         "",
         "| anatomy | held | gained | lost | RMS exp. 1 | RMS exp. 2 | " + case[1] + " |",
         "|---|---|---|---|---|---|---|",
-        row("start", r0, t0, pb.held[tuple(np.round(z0, 9))]),
+        row("start", r0, t0, base),
     ]
     for j, name in enumerate(pb.names):
         for sign in (-1.0, 1.0):
@@ -345,7 +352,7 @@ def sensitivity(pb: Problem, z0: np.ndarray, h: float) -> str:
                 continue
             r, t = pb.evaluate(z, f"s{j}{'+' if sign > 0 else '-'}")
             value = pb.anatomy(z)[name]
-            lines.append(row(f"{name} = {value:.4g}", r, t, pb.held[tuple(np.round(z, 9))]))
+            lines.append(row(f"{name} = {value:.4g}", r, t, pb.held[point_key(z)]))
     return "\n".join(lines) + "\n"
 
 

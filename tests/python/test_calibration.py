@@ -115,7 +115,7 @@ class _FakeProblem:
     def evaluate(self, z, tag):
         self.calls.append(tag)
         held = ({"exp1.a"} if z[0] < 0.6 else set()) | ({"exp2.b"} if z[1] > 0.4 else set())
-        self.held[tuple(np.round(z, 9))] = held
+        self.held[ca.point_key(z)] = held
         table = [(2, "U3L2", m, float(z[0] + z[1]), 0.0) for m in ca.METRICS]
         return np.zeros(1), table
 
