@@ -1,0 +1,45 @@
+"""The FMU as the plant of a feedback loop (examples/closed_loop.py): an integral controller on
+the rounding synergy's activation makes the lip opening's area follow a target."""
+
+from __future__ import annotations
+
+import importlib.util
+import sys
+
+import pytest
+
+from conftest import REPO
+
+
+def _example():
+    spec = importlib.util.spec_from_file_location("closed_loop", REPO / "examples" / "closed_loop.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["closed_loop"] = mod  # dataclasses look their module up
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_target_at_follows_the_holds():
+    loop = _example()
+    holds = [(0.3, 40.0), (0.2, 25.0)]
+    assert [loop.target_at(holds, t) for t in (0.0, 0.29, 0.3, 0.49, 0.5, 2.0)] == [
+        40.0, 40.0, 25.0, 25.0, 25.0, 25.0]
+    assert loop.hold_ends(holds, 0.01) == [30, 50]
+
+
+def test_an_integral_controller_on_the_rounding_synergy_tracks_the_opening_area(fmu_file):
+    loop = _example()
+    holds = [(0.3, 40.0), (0.3, 25.0)]
+    r = loop.run(fmu_file, holds, level=0, comm=0.01, ki=0.1)
+    assert r.status == "ok"
+    area = r.y[loop.AREA]
+    # At rest the opening is far from both targets (about 60 mm² at level 0).
+    assert area[0] > 55.0
+    first, second = loop.hold_ends(holds, 0.01)
+    # Measured (level 0, 10 ms): 37.9 mm² at 0.3 s (the first hold's overshoot has not quite
+    # settled), 24.9 mm² at 0.6 s.
+    assert area[first] == pytest.approx(40.0, abs=3.0)
+    assert area[second] == pytest.approx(25.0, abs=1.5)
+    # A smaller opening takes more activation, and the command stays in the inputs' range.
+    assert 0.0 <= r.u[first] < r.u[second] <= 1.0
+    assert all(0.0 <= u <= 1.0 for u in r.u)
