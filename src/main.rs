@@ -88,6 +88,13 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
     o["wall_s"] = r.wall_s.into();
     o["newton_iterations"] = r.newton_iterations.into();
     o["substeps"] = r.substeps.into();
+    o["substeps_by_cause"] = lipjaw::fem::RejectionCause::ALL
+        .iter()
+        .zip(r.substeps_by_cause)
+        .filter(|(_, n)| *n > 0)
+        .map(|(c, n)| (c.name().to_string(), serde_json::Value::from(n)))
+        .collect::<serde_json::Map<_, _>>()
+        .into();
     o["max_volume_change"] = r.max_volume_change.into();
     o["max_penetration_mm"] = r.max_penetration_mm.into();
     o["final_penetration_mm"] = r.final_penetration_mm.into();

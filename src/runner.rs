@@ -26,6 +26,8 @@ pub struct CaseResult {
     pub newton_iterations: usize,
     /// Sub-steps (rejected and halved steps) over the run.
     pub substeps: usize,
+    /// `substeps` by cause, indexed by [`crate::fem::RejectionCause`] `as usize`.
+    pub substeps_by_cause: [usize; crate::fem::RejectionCause::COUNT],
     /// Largest |J − 1| seen at communication points.
     pub max_volume_change: f64,
     /// Largest contact penetration seen at communication points (mm).
@@ -116,6 +118,7 @@ pub fn run_case(
         wall_s: 0.0,
         newton_iterations: 0,
         substeps: 0,
+        substeps_by_cause: Default::default(),
         max_volume_change: 0.0,
         max_penetration_mm: 0.0,
         final_penetration_mm: 0.0,
@@ -131,6 +134,9 @@ pub fn run_case(
             .map_err(RunError::Step)?;
         res.newton_iterations += st.newton_iterations;
         res.substeps += st.substeps;
+        for (t, n) in res.substeps_by_cause.iter_mut().zip(st.substeps_by_cause) {
+            *t += n;
+        }
         res.max_volume_change = res.max_volume_change.max(st.max_volume_change);
         res.max_penetration_mm = res.max_penetration_mm.max(st.max_penetration_mm);
         res.final_penetration_mm = st.max_penetration_mm;

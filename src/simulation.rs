@@ -55,6 +55,8 @@ pub struct StepStats {
     pub internal_steps: usize,
     /// Rejected steps that were halved.
     pub substeps: usize,
+    /// `substeps` by cause, indexed by [`crate::fem::RejectionCause`] `as usize`.
+    pub substeps_by_cause: [usize; crate::fem::RejectionCause::COUNT],
     /// Newton iterations (linear solves) in total.
     pub newton_iterations: usize,
     /// Largest |J − 1| over all elements at the end of the call.
@@ -574,6 +576,7 @@ impl Simulation {
         self.last_stats = StepStats {
             internal_steps: report.steps,
             substeps: report.rejected,
+            substeps_by_cause: report.rejected_by,
             newton_iterations: report.newton_iterations,
             max_volume_change: report.max_volume_change,
             max_penetration_mm: pen * 1e3,

@@ -3,6 +3,7 @@
 //! so no accepted state has more; the default bound (0.1 mm) costs normal runs a sub-step or two.
 
 use lipjaw::config::{MeshLevel, SimulationConfig};
+use lipjaw::fem::RejectionCause;
 use lipjaw::runner::{CaseResult, run_case};
 use lipjaw::scene::case;
 
@@ -76,6 +77,14 @@ fn large_steps_that_penetrate_too_deep_are_halved() {
     assert_eq!(free.substeps, 0);
     assert!(checked.max_penetration_mm <= 1e3 * bound);
     assert!(checked.substeps > 0);
+    // Only the absolute bound is on, so every halving is counted against it.
+    let mut by_cause = [0; RejectionCause::COUNT];
+    by_cause[RejectionCause::Penetration as usize] = checked.substeps;
+    assert_eq!(checked.substeps_by_cause, by_cause);
+    assert_eq!(
+        RejectionCause::summary(&checked.substeps_by_cause),
+        format!("{} maxPenetration", checked.substeps)
+    );
     eprintln!(
         "with contact augmentation: {:.3} mm ({} sub-steps, {} solves)",
         augmented.max_penetration_mm, augmented.substeps, augmented.newton_iterations

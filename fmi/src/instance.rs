@@ -665,11 +665,17 @@ impl Instance {
                         self.store_outputs(out);
                         self.time = t + h;
                         self.state = State::StepComplete;
+                        let causes = lipjaw::fem::RejectionCause::summary(&stats.substeps_by_cause);
                         let msg = format!(
-                            "t = {}: {} internal steps, {} halved, {} Newton iterations, max |J-1| = {:.3e}, max penetration = {:.3e} mm, max local error estimate = {:.3e} mm; since instantiation {} factorisations, {} reused",
+                            "t = {}: {} internal steps, {} halved{}, {} Newton iterations, max |J-1| = {:.3e}, max penetration = {:.3e} mm, max local error estimate = {:.3e} mm; since instantiation {} factorisations, {} reused",
                             self.time,
                             stats.internal_steps,
                             stats.substeps,
+                            if causes.is_empty() {
+                                String::new()
+                            } else {
+                                format!(" ({causes})")
+                            },
                             stats.newton_iterations,
                             stats.max_volume_change,
                             stats.max_penetration_mm,

@@ -126,6 +126,89 @@ pub enum StepError {
     },
 }
 
+/// The kind of a [`StepError`], for counting rejected attempts (halvings) by cause.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum RejectionCause {
+    /// An element inverted.
+    Inversion,
+    /// Newton did not converge.
+    Newton,
+    /// A non-finite value appeared.
+    NonFinite,
+    /// A contact went deeper than `solver.maxPenetration`.
+    Penetration,
+    /// A contact deepened by more than `solver.maxPenetrationIncrease` in one step.
+    PenetrationIncrease,
+    /// An element's volume changed by more than `solver.maxVolumeChange`.
+    VolumeChange,
+    /// The local error estimate exceeded `solver.maxStepError`.
+    StepErrorEstimate,
+    /// The linear solve failed.
+    LinearSolve,
+    /// An input was invalid.
+    Input,
+}
+
+impl RejectionCause {
+    /// Number of causes (the length of a count array indexed by `cause as usize`).
+    pub const COUNT: usize = 9;
+    /// Every cause, in index order.
+    pub const ALL: [RejectionCause; Self::COUNT] = [
+        Self::Inversion,
+        Self::Newton,
+        Self::NonFinite,
+        Self::Penetration,
+        Self::PenetrationIncrease,
+        Self::VolumeChange,
+        Self::StepErrorEstimate,
+        Self::LinearSolve,
+        Self::Input,
+    ];
+
+    /// Short name: the solver bound's FMU parameter where there is one.
+    pub fn name(self) -> &'static str {
+        match self {
+            Self::Inversion => "inversion",
+            Self::Newton => "Newton",
+            Self::NonFinite => "non-finite",
+            Self::Penetration => "maxPenetration",
+            Self::PenetrationIncrease => "maxPenetrationIncrease",
+            Self::VolumeChange => "maxVolumeChange",
+            Self::StepErrorEstimate => "maxStepError",
+            Self::LinearSolve => "linear solve",
+            Self::Input => "input",
+        }
+    }
+
+    /// "n name, m name" over the non-zero counts (empty when all are zero).
+    pub fn summary(counts: &[usize; Self::COUNT]) -> String {
+        Self::ALL
+            .iter()
+            .zip(counts)
+            .filter(|(_, n)| **n > 0)
+            .map(|(c, n)| format!("{n} {}", c.name()))
+            .collect::<Vec<_>>()
+            .join(", ")
+    }
+}
+
+impl StepError {
+    /// The kind of this error.
+    pub fn cause(&self) -> RejectionCause {
+        match self {
+            StepError::ElementInverted { .. } => RejectionCause::Inversion,
+            StepError::NewtonFailed { .. } => RejectionCause::Newton,
+            StepError::NonFinite { .. } => RejectionCause::NonFinite,
+            StepError::Penetration { .. } => RejectionCause::Penetration,
+            StepError::PenetrationIncrease { .. } => RejectionCause::PenetrationIncrease,
+            StepError::VolumeChange { .. } => RejectionCause::VolumeChange,
+            StepError::StepErrorEstimate { .. } => RejectionCause::StepErrorEstimate,
+            StepError::Linear(_) => RejectionCause::LinearSolve,
+            StepError::Input { .. } => RejectionCause::Input,
+        }
+    }
+}
+
 impl std::fmt::Display for StepError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {

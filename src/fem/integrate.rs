@@ -79,6 +79,9 @@ impl Model {
             let r = self.step(h)?;
             total.steps += r.steps;
             total.rejected += r.rejected;
+            for (t, n) in total.rejected_by.iter_mut().zip(r.rejected_by) {
+                *t += n;
+            }
             total.newton_iterations += r.newton_iterations;
             total.relative_residual = r.relative_residual;
             total.max_volume_change = r.max_volume_change;
@@ -158,7 +161,7 @@ impl Model {
                 {
                     return Err(e);
                 }
-                report.rejected += 1;
+                report.reject(&e);
                 self.substep(0.5 * h, inv_total, theta0, depth + 1, report)?;
                 self.substep(
                     0.5 * h,
@@ -461,7 +464,7 @@ impl Model {
                     self.q.copy_from_slice(&self.q_n);
                     self.restore_snapshot(&saved);
                     self.update_attached();
-                    report.rejected += 1;
+                    report.reject(&e);
                     dl *= 0.5;
                     dl_prev = 0.0;
                     if matches!(e, StepError::Input { .. })

@@ -238,6 +238,8 @@ pub struct StepReport {
     pub steps: usize,
     /// Rejected attempts (each followed by halving).
     pub rejected: usize,
+    /// `rejected` by cause, indexed by [`super::RejectionCause`] `as usize`.
+    pub rejected_by: [usize; super::RejectionCause::COUNT],
     /// Newton iterations (linear solves) in total.
     pub newton_iterations: usize,
     /// Relative residual at the end of the last (sub-)step (Newton modes; 0 when linearly
@@ -252,6 +254,14 @@ pub struct StepReport {
     /// Largest local error estimate of an accepted (sub-)step (m; see
     /// `SolverSettings::max_step_error`).
     pub max_step_error: f64,
+}
+
+impl StepReport {
+    /// Counts a rejected attempt and its cause.
+    pub(crate) fn reject(&mut self, e: &StepError) {
+        self.rejected += 1;
+        self.rejected_by[e.cause() as usize] += 1;
+    }
 }
 
 /// How the residual is formed.

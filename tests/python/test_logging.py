@@ -70,3 +70,20 @@ def test_component_environment_is_passed_back(fmu):
     with Instance(fmu) as inst:
         inst.get_real([999_999])  # forces an error message
         assert inst.logs() and all(r.env == inst.env_id for r in inst.logs())
+
+
+def test_the_solver_line_names_what_halved_the_steps(fmu):
+    """logSolver's line counts the halvings by cause: with a 0.01 mm error bound the first 10 ms
+    of upper 3 + lower 2 at 0.1 is halved for the local error estimate, and only for it."""
+    with Instance(fmu, logging_on=True) as inst:
+        assert _set_logging(inst, True, ["logSolver"]) == OK
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0, "solver.maxStepError": 0.01,
+                         "solver.maxPenetrationIncrease": 1e9, "solver.maxPenetration": 1e9})
+        names = lx.upper_lower_all_layers(3, 2)
+        assert inst.set_real(names, [0.1] * len(names)) == OK
+        assert inst.do_step(0.0, lx.COMM_STEP) == OK
+        lines = [r.message for r in inst.logs() if r.category == "logSolver"]
+        assert len(lines) == 1, lines
+        n = int(lines[0].split(" halved")[0].split(", ")[-1])
+        assert n > 0, lines[0]
+        assert f"{n} halved ({n} maxStepError)" in lines[0], lines[0]
