@@ -19,7 +19,9 @@ calls fmi2DoStep once; a fmi2Discard ends the run (the FMU keeps its last good s
 
 `--targets` is a list of duration_s:area_mm2 holds. With `--jaw-mm J` the jaw is dynamic and a
 second integral loop holds its opening at J mm with the openers (bilabial closure at a given jaw
-height: `--lips all --targets 0.6:0`). It prints, at the end of every hold, the area
+height: `--lips all --targets 0.6:0`). `LOOP_LOG=1` in the environment switches the FMU's
+logging on (fmpy prints it), including the solver line of every fmi2DoStep with its halvings by
+cause. It prints, at the end of every hold, the area
 against its target and the command, and the run's wall time against the simulated time.
 """
 

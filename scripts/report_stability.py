@@ -253,7 +253,7 @@ def main() -> int:
     import fmpy
     from harness import Fmu
 
-    out = pathlib.Path(a.out)
+    out = pathlib.Path(a.out).resolve()  # the FMU is extracted under it and addressed by URI
     out.mkdir(parents=True, exist_ok=True)
     fmu_dir = out / "fmu"
     fmpy.extract(a.fmu, str(fmu_dir))
@@ -310,7 +310,7 @@ def main() -> int:
          f"communication point: outputs finite and physically bounded, max|J − 1| < {VC_BOUND}, "
          f"penetration < {PEN_BOUND} mm. Sub-steps = rejected internal steps that were halved; "
          "worst error est. = the largest local error estimate of an accepted internal step "
-         "(`diagnostics.maxStepError`, bounded by `solver.maxStepError`, default 0.5 mm); "
+         "(`diagnostics.maxStepError`, bounded by `solver.maxStepError`, default 0.2 mm); "
          "wall = the stepping loop (initialisation excluded); worst doStep = the longest single "
          "fmi2DoStep call (what a closed loop must fit into its communication step).\n",
          "| case | outcome | sub-steps | Newton its | internal steps | worst \\|J−1\\| | worst pen. mm | "

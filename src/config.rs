@@ -109,6 +109,20 @@ pub struct SolverSettings {
     /// snapping over each other or off the teeth) is taken in small steps instead of being
     /// accepted with a large error whose velocity carries the next step into an inversion.
     /// `f64::INFINITY` disables the check (library and CLI; the FMU takes finite values only).
+    ///
+    /// Default 2e-4 m (0.2 mm) since session 11; session 10 set 0.5 mm. At 0.5 mm a sustained
+    /// closure chatters with one contact augmentation (the closed-loop setting): every OO set
+    /// driven to 1.0 with the jaw held 10 mm open by the openers (level 0, 10 ms,
+    /// `examples/closed_loop.py --lips all --targets 1.5:0 --jaw-mm 10 --ki 1 --rate 2.5 --param
+    /// solver.contactAugmentations=1`) leaves the linearly implicit steps alternating between
+    /// open and closed lips (A 0–12 mm² from one communication step to the next), where full
+    /// Newton holds them closed (A ≤ 0.02 mm²); level 1 the same (A 0–10.7 mm²). At 0.2 mm
+    /// they stay closed on both levels, at level 0 with fewer halvings (31 against 95). Without the augmentation the lips stay closed at both bounds (with the
+    /// jaw at rest 98 halvings at 0.5 mm, 59 at 0.2 mm).
+    /// The paper's runs hardly notice: jaw16 and jaw21 take 2 and 6 more solves (jaw21's A
+    /// moves by 0.19 mm², the lengths by ≤ 0.01 mm), every other default run is bit-identical.
+    /// The price is paid by fast inputs at the coarse level: the stability report's short-ramp
+    /// anatomy extremes take up to 3× the solves (the same outcomes).
     pub max_step_error: f64,
     /// Reuse of the last factorisation: each later solve runs conjugate gradients preconditioned
     /// with it, up to this many iterations (at most [`MAX_REUSE_ITERATIONS`]), before factorising
@@ -169,7 +183,7 @@ impl Default for SolverSettings {
             max_penetration_increase: 1e-4,
             contact_augmentations: 0,
             max_volume_change: 0.5,
-            max_step_error: 5e-4,
+            max_step_error: 2e-4,
             volume_augmentations: 0,
             volume_tolerance: 1e-3,
             reuse_iterations: 0,

@@ -43,3 +43,31 @@ def test_an_integral_controller_on_the_rounding_synergy_tracks_the_opening_area(
     # A smaller opening takes more activation, and the command stays in the inputs' range.
     assert 0.0 <= r.u[first] < r.u[second] <= 1.0
     assert all(0.0 <= u <= 1.0 for u in r.u)
+
+
+def _closure_at_10_mm(fmu_file, params: dict):
+    """Every OO set driven to close the lips (target area 0, the command rate-limited to 2.5 /s)
+    with the jaw held 10 mm open by the openers; level 0. The area over the last 0.4 s."""
+    loop = _example()
+    r = loop.run(fmu_file, [(1.2, 0.0)], level=0, comm=0.01, ki=1.0, lips=loop.ALL_OO, jaw_mm=10.0,
+                 kj=0.15, params=params, rate=2.5)
+    assert r.status == "ok", r.status
+    last = slice(round(0.8 / 0.01), None)
+    assert min(r.u[last]) > 0.9  # measured 0.98-1.0
+    assert abs(r.y[loop.JAW][-1] - 10.0) < 0.2
+    return r.y[loop.AREA][last]
+
+
+def test_a_sustained_closure_holds_the_lips_closed_without_chatter(fmu_file):
+    """Bilabial closure with the jaw 10 mm open (MODEL.md: closure is possible across a range of
+    jaw heights): the lips stay closed with the defaults and with one contact augmentation (the
+    closed-loop setting). Measured in session 11: with one augmentation and session 10's local
+    error bound, 0.5 mm, the linearly implicit steps alternate between open and closed lips, A
+    0–12 mm² from one 10 ms step to the next (full Newton holds them closed, A ≤ 0.02 mm²); the
+    default bound is 0.2 mm since. Level 1 chatters the same way (A 0–10.7 mm² at 0.5 mm, 0 at
+    0.2 mm)."""
+    assert max(_closure_at_10_mm(fmu_file, {})) < 0.1
+    aug = {"solver.contactAugmentations": 1}
+    assert max(_closure_at_10_mm(fmu_file, aug)) < 0.1
+    chatter = _closure_at_10_mm(fmu_file, {**aug, "solver.maxStepError": 0.5})
+    assert max(chatter) > 2.0, "the scenario no longer chatters at the old bound"

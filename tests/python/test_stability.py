@@ -304,11 +304,12 @@ def test_local_error_control_carries_the_fast_ramp(fmu):
     in 100 ms, coarse level, 5 ms steps). Measured in session 10: without the control one 5 ms
     step is accepted with a 1.4 mm local error estimate (the upper lip jumps 3 mm forward, where
     full Newton moves it 1.2 mm), and its velocity carries the next step into an inverted element
-    of the upper deep ring 1 at every halving; with the default 0.5 mm that step is halved and the
-    run completes, no accepted internal step beyond the bound."""
+    of the upper deep ring 1 at every halving; with the default bound (0.5 mm then, 0.2 mm since
+    session 11) that step is halved and the run completes, no accepted internal step beyond the
+    bound."""
     case = dict(rs.cases(fmu.vars)["anatomy=default (short ramp)"])
     bound = float(fmu.vars["solver.maxStepError"].start)
-    assert bound == 0.5, bound
+    assert bound == 0.2, bound
     controlled = rs.child({"fmu_dir": str(fmu.dir), "level": 0, "case": case})
     assert controlled["outcome"] == "OK", f"{controlled['outcome']}: {controlled['detail']}"
     assert 0 < controlled["max_step_error_mm"] <= bound, controlled
