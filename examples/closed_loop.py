@@ -104,7 +104,7 @@ def run(fmu: str | pathlib.Path, holds: list[tuple[float, float]], level: int = 
         for name, value in (params or {}).items():
             setter = {"Real": slave.setReal, "Integer": slave.setInteger,
                       "Boolean": slave.setBoolean}[types[name]]
-            setter([vr[name]], [type(value)(value) if types[name] == "Real" else value])
+            setter([vr[name]], [float(value) if types[name] == "Real" else value])
         slave.setupExperiment(startTime=0.0)
         slave.enterInitializationMode()
         slave.exitInitializationMode()

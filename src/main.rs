@@ -88,10 +88,7 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
     o["wall_s"] = r.wall_s.into();
     o["newton_iterations"] = r.newton_iterations.into();
     o["substeps"] = r.substeps.into();
-    o["substeps_by_cause"] = lipjaw::fem::RejectionCause::ALL
-        .iter()
-        .zip(r.substeps_by_cause)
-        .filter(|(_, n)| *n > 0)
+    o["substeps_by_cause"] = lipjaw::fem::RejectionCause::nonzero(&r.substeps_by_cause)
         .map(|(c, n)| (c.name().to_string(), serde_json::Value::from(n)))
         .collect::<serde_json::Map<_, _>>()
         .into();

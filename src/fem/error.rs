@@ -180,12 +180,19 @@ impl RejectionCause {
         }
     }
 
+    /// The causes with a non-zero count, with their counts, in index order.
+    pub fn nonzero(
+        counts: &[usize; Self::COUNT],
+    ) -> impl Iterator<Item = (RejectionCause, usize)> + '_ {
+        Self::ALL
+            .into_iter()
+            .zip(counts.iter().copied())
+            .filter(|&(_, n)| n > 0)
+    }
+
     /// "n name, m name" over the non-zero counts (empty when all are zero).
     pub fn summary(counts: &[usize; Self::COUNT]) -> String {
-        Self::ALL
-            .iter()
-            .zip(counts)
-            .filter(|(_, n)| **n > 0)
+        Self::nonzero(counts)
             .map(|(c, n)| format!("{n} {}", c.name()))
             .collect::<Vec<_>>()
             .join(", ")
@@ -255,3 +262,28 @@ impl std::fmt::Display for StepError {
     }
 }
 impl std::error::Error for StepError {}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn every_cause_sits_at_its_own_index_and_the_summary_names_the_nonzero_ones() {
+        for (i, c) in RejectionCause::ALL.iter().enumerate() {
+            assert_eq!(*c as usize, i, "{c:?}");
+        }
+        let mut counts = [0; RejectionCause::COUNT];
+        assert_eq!(RejectionCause::summary(&counts), "");
+        counts[RejectionCause::PenetrationIncrease as usize] = 7;
+        counts[RejectionCause::StepErrorEstimate as usize] = 1;
+        assert_eq!(
+            RejectionCause::summary(&counts),
+            "7 maxPenetrationIncrease, 1 maxStepError"
+        );
+        let e = StepError::StepErrorEstimate {
+            node: 3,
+            estimate: 1e-3,
+        };
+        assert_eq!(e.cause(), RejectionCause::StepErrorEstimate);
+    }
+}
