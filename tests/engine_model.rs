@@ -462,6 +462,10 @@ fn squeezed_block(kappa: f64, mode: IntegrationMode, augmentations: usize) -> Mo
     spec.settings.tolerance = 1e-9;
     spec.settings.volume_augmentations = augmentations;
     spec.settings.volume_tolerance = 1e-4;
+    // The 2 mm squeeze is a step input, which the local error control halves. With its default
+    // of 0.2 mm (session 11) the runs end 3 mm apart (measured; 0.5 mm left them together),
+    // which says nothing about the volume constraint. Off, as in the other mechanism tests.
+    spec.settings.max_step_error = f64::INFINITY;
     let mut m = Model::new(spec).unwrap();
     let ends: Vec<usize> = (0..m.n_nodes())
         .filter(|&i| m.rest_positions()[i].x > 0.01 - 1e-12)

@@ -276,7 +276,8 @@ def test_max_substep_depth_bounds_the_halving(fmu):
     """solver.maxSubstepDepth: how often a rejected internal step may be halved before
     fmi2DoStep gives up. At the coarse level with the lip margin 6 mm clear of the teeth
     (anatomy.marginTeethGap at its maximum) the fast test ramp (upper 3 + lower 2 to 0.5 in
-    100 ms) is carried by halving (the stability report: 38 sub-steps); with no halving allowed
+    100 ms) is carried by halving (the stability report: 7 sub-steps, 38 before the 0.2 mm error
+    bound of session 11); with no halving allowed
     the first step that needs it returns fmi2Discard cleanly."""
     inputs = {s: [(0.0, 0.0), (0.1, 0.5), (0.2, 0.5)] for s in lx.upper_lower_all_layers(3, 2)}
     h = 0.005  # the stability report's communication step for this ramp
@@ -285,7 +286,9 @@ def test_max_substep_depth_bounds_the_halving(fmu):
     with Instance(fmu) as inst:
         inst.initialize(params)
         hist = drive(inst, inputs, 0.0, n, h)
-        assert hist[-1]["diagnostics.substeps"] > 0, "the scenario no longer needs halving"
+        # diagnostics.substeps counts the last communication step's halvings: sum them.
+        halvings = sum(row["diagnostics.substeps"] for row in hist)
+        assert halvings > 0, "the scenario no longer needs halving"
     with Instance(fmu) as inst:
         inst.initialize({**params, "solver.maxSubstepDepth": 0})
         names = sorted(inputs)
