@@ -74,31 +74,28 @@ def paper_cells() -> list[tuple[int, str, dict]]:
     return [(c.experiment, c.name, lx.paper_values(paper, c)) for c in lx.all_cases((1, 2))]
 
 
-def model_defaults(xml_path: pathlib.Path) -> dict[str, float]:
-    """The anatomy parameters' start values (the model's defaults) from modelDescription.xml."""
-    out = {}
+def _anatomy_reals(xml_path: pathlib.Path):
+    """(short name, attributes of its <Real>) of every anatomy parameter in modelDescription.xml."""
     for sv in ET.parse(xml_path).getroot().iter("ScalarVariable"):
         name = sv.get("name", "")
         real = sv.find("Real")
-        if name.startswith("anatomy.") and real is not None and real.get("start") is not None:
-            out[name.removeprefix("anatomy.")] = float(real.get("start"))
-    return out
+        if name.startswith("anatomy.") and real is not None:
+            yield name.removeprefix("anatomy."), real.attrib
+
+
+def model_defaults(xml_path: pathlib.Path) -> dict[str, float]:
+    """The anatomy parameters' start values (the model's defaults) from modelDescription.xml."""
+    return {n: float(r["start"]) for n, r in _anatomy_reals(xml_path) if "start" in r}
+
+
+def model_boxes(xml_path: pathlib.Path) -> dict[str, tuple[float, float]]:
+    """Every anatomy parameter's validated range [min, max] from modelDescription.xml."""
+    return {n: (float(r["min"]), float(r["max"])) for n, r in _anatomy_reals(xml_path) if "min" in r}
 
 
 def point_key(z: np.ndarray) -> tuple:
     """The cache key of a point of the unit box."""
     return tuple(np.round(z, 9))
-
-
-def model_boxes(xml_path: pathlib.Path) -> dict[str, tuple[float, float]]:
-    """Every anatomy parameter's validated range [min, max] from modelDescription.xml."""
-    out = {}
-    for sv in ET.parse(xml_path).getroot().iter("ScalarVariable"):
-        name = sv.get("name", "")
-        real = sv.find("Real")
-        if name.startswith("anatomy.") and real is not None and "min" in real.attrib:
-            out[name.removeprefix("anatomy.")] = (float(real.get("min")), float(real.get("max")))
-    return out
 
 
 def reproduce_json(exe: str, level: int, exp: int, anatomy: dict, case: str | None = None):

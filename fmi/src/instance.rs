@@ -186,9 +186,15 @@ impl Instance {
         self.time
     }
 
+    /// Whether a message of this status and category would be logged: errors always,
+    /// everything else when its category is enabled, and only with a logger.
+    fn logs(&self, status: Status, category: Category) -> bool {
+        self.logger.is_some() && (status >= Status::Error || self.enabled[category as usize])
+    }
+
     /// Logs: errors always, everything else when its category is enabled.
     pub fn log(&mut self, status: Status, category: Category, msg: &str) {
-        if (status >= Status::Error || self.enabled[category as usize])
+        if self.logs(status, category)
             && let Some(l) = self.logger.as_mut()
         {
             l(status, LOG_CATEGORIES[category as usize].0, msg);
@@ -665,6 +671,10 @@ impl Instance {
                         self.store_outputs(out);
                         self.time = t + h;
                         self.state = State::StepComplete;
+                        if !self.logs(Status::Ok, Category::Solver) {
+                            return Status::Ok;
+                        }
+                        // Formatted only when logSolver is on (a closed loop calls this often).
                         let causes = lipjaw::fem::RejectionCause::summary(&stats.substeps_by_cause);
                         let msg = format!(
                             "t = {}: {} internal steps, {} halved{}, {} Newton iterations, max |J-1| = {:.3e}, max penetration = {:.3e} mm, max local error estimate = {:.3e} mm; since instantiation {} factorisations, {} reused",
