@@ -77,6 +77,38 @@ pub struct SolverSettings {
     /// [--full-model]`). `f64::INFINITY` disables the check (library and CLI; the FMU takes
     /// finite values only, so a large one).
     pub max_penetration_increase: f64,
+    /// Linearly implicit step: how many further Newton iterations a solve that ends beyond a
+    /// contact bound (deeper than `max_penetration`, or a contact point deepened by more than
+    /// `max_penetration_increase`) takes from its end positions, where the contact it ran into
+    /// is in the linearisation, before the multiplier passes (`contact_augmentations`) and the
+    /// rejection. The one solve of a linearly implicit step is linearised at the step's start,
+    /// so a contact that opens or closes within the step is not in its tangent and the solve
+    /// runs through it; the iteration corrects that, and the multipliers stay untouched.
+    ///
+    /// Default 1 since session 12, for two measurements:
+    /// - **Sustained closure** (every OO set at 1.0, the jaw held 10 mm open; the closed-loop
+    ///   example's run replayed at level 0, 10 ms steps): with the default bounds plain
+    ///   rejection takes 402 solves and 126 halvings over 1.5 s, one iteration 210 and 24 (level
+    ///   1: 454 / 152 against 231 / 34). Where the multiplier pass (`contact_augmentations` = 1)
+    ///   with the 0.5 mm error bound made the lips chatter (A 0–12 mm² from one 10 ms step to
+    ///   the next), the iteration holds them closed (A = 0) at both bounds. Why the pass
+    ///   chatters: each step from the closed state runs 0.13–0.14 mm into the lip–lip contact
+    ///   (the one solve does not see its stiffness), the pass sets λ = k × that overshoot, and
+    ///   the re-solve from the step's start holds the lips that far apart; once they part the
+    ///   overshoots grow (0.2–1.6 mm, λ up to 150 N over the lip pairs against 1.0 N at rest) and
+    ///   the re-solves blow the lips open.
+    /// - **The paper's runs**: bit-identical at level 1 (no step of them ends beyond a contact
+    ///   bound); at level 0 jaw21 takes 61 solves instead of 84 (lengths within 0.01 mm, A
+    ///   +0.4 mm²), at level 2 three runs take one solve more, the metrics unchanged to 0.01.
+    ///   With 20 ms steps at level 0 jaw16 takes 53 solves instead of 101 (`lipjaw reproduce
+    ///   --experiment 3 --case jaw16 --level 0 --step-ms 20 --comm-ms 20 [--contact-iterations
+    ///   0]`).
+    ///
+    /// Limit: an iterated step is accepted on the contact, inversion and volume checks and the
+    /// local error bound. With the error bound off (`max_step_error` = ∞) there is nothing left
+    /// to catch an inaccurate one, and a scenario that plain halving completes at depth 12 fails
+    /// with it (`tests/cli.rs`).
+    pub contact_iterations: usize,
     /// Linearly implicit step: how many times a solve that ends deeper than `max_penetration` (or
     /// deepens a contact point by more than `max_penetration_increase`) updates the contact
     /// multipliers at its end positions and is solved again from the step's
@@ -111,7 +143,8 @@ pub struct SolverSettings {
     /// `f64::INFINITY` disables the check (library and CLI; the FMU takes finite values only).
     ///
     /// Default 2e-4 m (0.2 mm) since session 11; session 10 set 0.5 mm. At 0.5 mm a sustained
-    /// closure chatters with one contact augmentation (the closed-loop setting): every OO set
+    /// closure chatters with one contact augmentation and no contact iteration (the closed-loop
+    /// setting then; the mechanism is in `contact_iterations`, which fixed it): every OO set
     /// driven to 1.0 with the jaw held 10 mm open by the openers (level 0, 10 ms,
     /// `examples/closed_loop.py --lips all --targets 1.5:0 --jaw-mm 10 --ki 1 --rate 2.5 --param
     /// solver.contactAugmentations=1`) leaves the linearly implicit steps alternating between
@@ -181,6 +214,7 @@ impl Default for SolverSettings {
             mass: MassKind::Lumped,
             max_penetration: 5e-4,
             max_penetration_increase: 1e-4,
+            contact_iterations: 1,
             contact_augmentations: 0,
             max_volume_change: 0.5,
             max_step_error: 2e-4,

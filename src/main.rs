@@ -13,7 +13,7 @@ const USAGE: &str = "usage:
                    [--force-length] [--passive-unscaled] [--half-model|--full-model]
                    [--comm-ms X] [--max-penetration-mm X] [--max-penetration-increase-mm X]
                    [--max-volume-change X] [--max-step-error-mm X] [--reuse-iterations N]
-                   [--reuse-tolerance X] [--contact-augmentations N] [--volume-augmentations N]
+                   [--reuse-tolerance X] [--contact-iterations N] [--contact-augmentations N] [--volume-augmentations N]
                    [--volume-tolerance X] [--max-substep-depth N]
                    [--anatomy name=value]...
   lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
@@ -111,7 +111,7 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
 /// `--full-newton`, `--linearly-implicit`, `--step-ms X`, `--tolerance X`,
 /// `--max-penetration-mm X`, `--max-penetration-increase-mm X`, `--max-volume-change X`,
 /// `--max-step-error-mm X`, `--reuse-iterations N`, `--reuse-tolerance X`,
-/// `--contact-augmentations N`, `--volume-augmentations N`, `--volume-tolerance X`, `--max-substep-depth N`,
+/// `--contact-iterations N`, `--contact-augmentations N`, `--volume-augmentations N`, `--volume-tolerance X`, `--max-substep-depth N`,
 /// `--anatomy name=value`, `--bulk-modulus X`, `--force-length`, `--passive-unscaled`,
 /// `--half-model` (the symmetry-plane half model), `--full-model`.
 fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), String> {
@@ -144,6 +144,8 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     }
     sol.reuse_iterations = parsed(args, "--reuse-iterations")?.unwrap_or(sol.reuse_iterations);
     sol.reuse_tolerance = parsed(args, "--reuse-tolerance")?.unwrap_or(sol.reuse_tolerance);
+    sol.contact_iterations =
+        parsed(args, "--contact-iterations")?.unwrap_or(sol.contact_iterations);
     sol.contact_augmentations =
         parsed(args, "--contact-augmentations")?.unwrap_or(sol.contact_augmentations);
     sol.volume_augmentations =

@@ -36,22 +36,28 @@ fn jaw16<'a>(extra: &[&'a str]) -> Vec<&'a str> {
 }
 
 #[test]
-fn contact_augmentations_and_step_options_reach_the_solver() {
+fn contact_iterations_augmentations_and_step_options_reach_the_solver() {
     let base = jaw16(&["--level", "0", "--step-ms", "20", "--comm-ms", "20"]);
-    let plain = one_case(&base);
-    let mut with_pass = base.clone();
+    let default = one_case(&base);
+    let mut plain = base.clone();
+    plain.extend(["--contact-iterations", "0"]);
+    let mut with_pass = plain.clone();
     with_pass.extend(["--contact-augmentations", "1"]);
-    let aug = one_case(&with_pass);
-    let (p, a) = (
-        plain["factorizations"].as_u64().unwrap(),
-        aug["factorizations"].as_u64().unwrap(),
-    );
+    let (plain, aug) = (one_case(&plain), one_case(&with_pass));
+    let solves = |c: &serde_json::Value| c["factorizations"].as_u64().unwrap();
+    let (p, i, a) = (solves(&plain), solves(&default), solves(&aug));
     // 20 ms steps: plain rejection halves some of them where the lower lip meets the moving
-    // lower teeth, one multiplier pass carries most. Measured on the session-8 anatomy: 35 with
-    // the pass, 51 without. (U3L2, this test's scene until then: 77 / 137 on the session-6
-    // anatomy; on the session-8 anatomy no 20 ms step of it halves.)
+    // lower teeth; the default contact iteration, or one multiplier pass, carries most.
+    // Measured in session 12: 101 solves plain (38 halvings), 53 with the iteration (11), 48
+    // with the pass (10). (Session 8: 51 plain, 35 with the pass; U3L2, this test's scene until
+    // then: 77 / 137 on the session-6 anatomy; on the session-8 anatomy no 20 ms step of it
+    // halves.)
+    assert!(i < p, "{i} factorisations with the iteration, {p} without");
     assert!(a < p, "{a} factorisations with the pass, {p} without");
-    assert!(a >= 25, "{a}: fewer solves than 20 ms steps in 500 ms");
+    assert!(
+        a.min(i) >= 25,
+        "{a}, {i}: fewer solves than 20 ms steps in 500 ms"
+    );
 }
 
 #[test]
@@ -61,6 +67,10 @@ fn the_local_error_control_or_deeper_halving_carries_steps_that_fail_without() {
     // accepted with a 1.1 mm error estimate; the next holds a cascade of lips–upper-teeth
     // contact onsets that eight halvings do not resolve; twelve do (142 solves). With the
     // default control (0.5 mm) the inaccurate step is halved and the run takes 52 solves.
+    // Without the error control the default contact iteration (session 12) fails even at depth
+    // 12 (lips–upper-teeth 0.505 mm deep): it accepts steps that plain halving would have split,
+    // and without the control nothing checks their error. So the runs without the control here
+    // halve plainly.
     let base = jaw16(&[
         "--anatomy",
         "maxillaAttachmentHeight=21",
@@ -68,7 +78,7 @@ fn the_local_error_control_or_deeper_halving_carries_steps_that_fail_without() {
         "mandibleAttachmentDepth=21",
     ]);
     let mut off = base.clone();
-    off.extend(["--max-step-error-mm", "inf"]);
+    off.extend(["--max-step-error-mm", "inf", "--contact-iterations", "0"]);
     let out = lipjaw(&off);
     let err = String::from_utf8_lossy(&out.stderr);
     assert!(
@@ -92,6 +102,7 @@ fn the_local_error_control_or_deeper_halving_carries_steps_that_fail_without() {
 fn a_bad_option_value_is_refused_by_name() {
     for (flag, value) in [
         ("--contact-augmentations", "one"),
+        ("--contact-iterations", "-2"),
         ("--step-ms", "fast"),
         ("--reuse-iterations", "-1"),
         ("--max-substep-depth", "deep"),

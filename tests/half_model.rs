@@ -188,12 +188,13 @@ fn the_half_model_follows_the_full_model_at_the_default_level() {
 }
 
 /// jaw16 with 25 ms internal and communication steps at `level`, on the half or the full model,
-/// with the increase bound and the local error bound `(increase, step_error)` and, when given,
+/// with the increase bound, the local error bound and the contact iterations
+/// `(increase, step_error, contact_iterations)` and, when given,
 /// the openers ramped to `openers` and the anatomy `anatomy` (default: today's).
 fn jaw16_at_25_ms(
     level: MeshLevel,
     half_model: bool,
-    (increase, step_error): (f64, f64),
+    (increase, step_error, contact_iterations): (f64, f64, usize),
     openers: Option<(f64, AnatomyParams)>,
 ) -> Result<lipjaw::runner::CaseResult, lipjaw::runner::RunError> {
     let mut case = scene::case(3, "jaw16").unwrap();
@@ -213,6 +214,7 @@ fn jaw16_at_25_ms(
     cfg.solver.step_size = 0.025;
     cfg.solver.max_penetration_increase = increase;
     cfg.solver.max_step_error = step_error;
+    cfg.solver.contact_iterations = contact_iterations;
     lipjaw::runner::run_case(&cfg, &case, 0.025)
 }
 
@@ -257,8 +259,9 @@ fn length_differences(h: &LipMetrics, f: &LipMetrics) -> [f64; 5] {
 /// today's jaw16 level, 16 mm, no longer provokes the defect unchecked: |J − 1| = 0.02), and the
 /// straight, backed lips it was found on (with today's bowed rings and margin clearance the
 /// unchecked run stays at |J − 1| = 0.027). The local error control (`solver.max_step_error`,
-/// session 10) halves the same steps on its own, so the defect is provoked with both off, and
-/// each bound alone carries the half model.
+/// session 10) halves the same steps on its own, and the contact iteration (session 12) takes
+/// them with the contact in the tangent, so the defect is provoked with all three off, and each
+/// alone carries the half model (the iteration alone: |J − 1| = 0.033).
 #[test]
 fn the_half_model_follows_the_full_model_at_large_steps() {
     let run = |half_model, bounds| {
@@ -270,10 +273,14 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
         )
     };
     let solver = SimulationConfig::default().solver;
-    let default = (solver.max_penetration_increase, solver.max_step_error);
+    let default = (
+        solver.max_penetration_increase,
+        solver.max_step_error,
+        solver.contact_iterations,
+    );
     // Unchecked, the outcome is chaotic (round-off decides): an inflated volume change or a
     // discard on a contact 0.9 mm deep.
-    let unchecked = run(true, (f64::INFINITY, f64::INFINITY));
+    let unchecked = run(true, (f64::INFINITY, f64::INFINITY, 0));
     assert!(
         unchecked
             .as_ref()
@@ -282,8 +289,9 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
         unchecked.map(|r| r.max_volume_change)
     );
     for alone in [
-        (solver.max_penetration_increase, f64::INFINITY),
-        (f64::INFINITY, solver.max_step_error),
+        (solver.max_penetration_increase, f64::INFINITY, 0),
+        (f64::INFINITY, solver.max_step_error, 0),
+        (f64::INFINITY, f64::INFINITY, 1),
     ] {
         let r = run(true, alone).unwrap();
         assert!(
@@ -323,7 +331,11 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
 #[test]
 fn the_half_model_follows_the_full_model_at_large_steps_at_the_default_level() {
     let solver = SimulationConfig::default().solver;
-    let bounds = (solver.max_penetration_increase, solver.max_step_error);
+    let bounds = (
+        solver.max_penetration_increase,
+        solver.max_step_error,
+        solver.contact_iterations,
+    );
     let run = |half_model| jaw16_at_25_ms(MeshLevel::Default, half_model, bounds, None).unwrap();
     let (half, full) = (run(true), run(false));
     for r in [&half, &full] {

@@ -49,6 +49,8 @@ fn u3l2_at_25_ms(max_penetration: f64, contact_augmentations: usize) -> CaseResu
     // test_stability.py).
     base.solver.max_penetration_increase = f64::INFINITY;
     base.solver.max_step_error = f64::INFINITY;
+    // Rejection and multiplier passes only (the contact iteration has its test below).
+    base.solver.contact_iterations = 0;
     base.solver.contact_augmentations = contact_augmentations;
     run_case(&base, &case, 0.025).unwrap()
 }
@@ -167,6 +169,7 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
     // leaning one the multiplier passes end in an inverted element too (element 144,
     // det F = −1.15), as plain rejection does on the half model.
     base.anatomy = lipjaw::anatomy::AnatomyParams::before_calibration();
+    base.solver.contact_iterations = 0;
     base.solver.contact_augmentations = contact_augmentations;
     base.solver.max_penetration = STEP_INPUT_BOUND;
     // The absolute bound alone: with the local error control on, the halved steps leave the
@@ -246,7 +249,9 @@ fn no_accepted_state_changes_an_element_volume_beyond_the_bound() {
 /// `scripts/report-accuracy`, measures both against the reference). Those numbers are the
 /// anatomy's before the session-6 calibration, which the test keeps; on today's calibrated
 /// anatomy one pass still saves solves but fewer (U3L2 at the coarse level: 137 plain, 77 with
-/// the pass; `tests/cli.rs` checks that on the default anatomy).
+/// the pass; `tests/cli.rs` checks that on the default anatomy). Session 12's contact iteration
+/// (the default since) carries the same steps with the multipliers untouched: U3L2 26 solves and
+/// no halving, jaw16 40 solves (55 with the pass, 43 plain).
 #[test]
 fn one_contact_augmentation_lets_the_coarse_level_take_20_ms_steps() {
     let u3l2 = u3l2();
@@ -267,22 +272,28 @@ fn one_contact_augmentation_lets_the_coarse_level_take_20_ms_steps() {
         };
         let fine = run_case(&cfg, case, 0.005).unwrap();
         cfg.solver.step_size = 0.02;
+        cfg.solver.contact_iterations = 0;
         let plain = run_case(&cfg, case, 0.02).map_err(|e| e.to_string());
         cfg.solver.contact_augmentations = 1;
         let aug = run_case(&cfg, case, 0.02).unwrap();
-        eprintln!(
-            "{}: 5 ms {} solves; 20 ms plain {:?}; 20 ms with one pass {} solves, {} sub-steps, \
-             {:.3} mm deep, |J - 1| {:.3}\n  5 ms: {}\n  20 ms: {}",
-            case.name,
-            fine.newton_iterations,
-            plain.as_ref().map(|r| (r.newton_iterations, r.substeps)),
-            aug.newton_iterations,
-            aug.substeps,
-            aug.max_penetration_mm,
-            aug.max_volume_change,
-            fine.metrics,
-            aug.metrics
-        );
+        cfg.solver.contact_augmentations = 0;
+        cfg.solver.contact_iterations = 1;
+        let iter = run_case(&cfg, case, 0.02).unwrap();
+        for (how, r) in [("one pass", &aug), ("one contact iteration", &iter)] {
+            eprintln!(
+                "{}: 5 ms {} solves; 20 ms plain {:?}; 20 ms with {how} {} solves, {} sub-steps, \
+                 {:.3} mm deep, |J - 1| {:.3}\n  5 ms: {}\n  20 ms: {}",
+                case.name,
+                fine.newton_iterations,
+                plain.as_ref().map(|r| (r.newton_iterations, r.substeps)),
+                r.newton_iterations,
+                r.substeps,
+                r.max_penetration_mm,
+                r.max_volume_change,
+                fine.metrics,
+                r.metrics
+            );
+        }
         if case.name == "U3L2" {
             let plain = plain.expect("plain rejection completes U3L2, by halving");
             assert!(
@@ -290,39 +301,43 @@ fn one_contact_augmentation_lets_the_coarse_level_take_20_ms_steps() {
                 "the scenario no longer provokes halving ({} sub-steps)",
                 plain.substeps
             );
-            assert!(
-                aug.substeps * 4 < plain.substeps,
-                "{} sub-steps with the pass, {} without",
-                aug.substeps,
-                plain.substeps
-            );
-            assert!(aug.newton_iterations * 2 < plain.newton_iterations);
+            for r in [&aug, &iter] {
+                assert!(
+                    r.substeps * 4 < plain.substeps,
+                    "{} sub-steps with the pass or iteration, {} without",
+                    r.substeps,
+                    plain.substeps
+                );
+                assert!(r.newton_iterations * 2 < plain.newton_iterations);
+            }
         }
-        // 25 steps of 20 ms with some passes and halvings on top: at most 60 % of the 5 ms run's.
-        assert!(
-            aug.newton_iterations * 5 <= fine.newton_iterations * 3,
-            "{} solves against {} at 5 ms",
-            aug.newton_iterations,
-            fine.newton_iterations
-        );
-        assert!(aug.max_penetration_mm <= 0.1, "{}", aug.max_penetration_mm);
-        assert!(aug.max_volume_change < 0.05, "{}", aug.max_volume_change);
-        let (x, y) = (&aug.metrics, &fine.metrics);
-        // A within 1 mm² + 3 % (jaw16's opening is 320 mm²; measured 5.7 mm²).
-        let a_tol = 1.0 + 0.03 * y.opening_area_mm2;
-        for (what, p, q, tol) in [
-            ("Pu", x.upper_protrusion_mm, y.upper_protrusion_mm, 0.2),
-            ("Pl", x.lower_protrusion_mm, y.lower_protrusion_mm, 0.2),
-            ("H", x.opening_height_mm, y.opening_height_mm, 0.2),
-            ("W", x.opening_width_mm, y.opening_width_mm, 1.0),
-            ("A", x.opening_area_mm2, y.opening_area_mm2, a_tol),
-            ("jaw", x.jaw_opening_mm, y.jaw_opening_mm, 0.2),
-        ] {
+        for r in [&aug, &iter] {
+            // 25 steps of 20 ms with some passes and halvings on top: at most 60 % of the 5 ms run's.
             assert!(
-                (p - q).abs() < tol,
-                "{}: {what} {p} at 20 ms vs {q}",
-                case.name
+                r.newton_iterations * 5 <= fine.newton_iterations * 3,
+                "{} solves against {} at 5 ms",
+                r.newton_iterations,
+                fine.newton_iterations
             );
+            assert!(r.max_penetration_mm <= 0.1, "{}", r.max_penetration_mm);
+            assert!(r.max_volume_change < 0.05, "{}", r.max_volume_change);
+            let (x, y) = (&r.metrics, &fine.metrics);
+            // A within 1 mm² + 3 % (jaw16's opening is 320 mm²; measured 5.7 mm²).
+            let a_tol = 1.0 + 0.03 * y.opening_area_mm2;
+            for (what, p, q, tol) in [
+                ("Pu", x.upper_protrusion_mm, y.upper_protrusion_mm, 0.2),
+                ("Pl", x.lower_protrusion_mm, y.lower_protrusion_mm, 0.2),
+                ("H", x.opening_height_mm, y.opening_height_mm, 0.2),
+                ("W", x.opening_width_mm, y.opening_width_mm, 1.0),
+                ("A", x.opening_area_mm2, y.opening_area_mm2, a_tol),
+                ("jaw", x.jaw_opening_mm, y.jaw_opening_mm, 0.2),
+            ] {
+                assert!(
+                    (p - q).abs() < tol,
+                    "{}: {what} {p} at 20 ms vs {q}",
+                    case.name
+                );
+            }
         }
     }
 }

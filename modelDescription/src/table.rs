@@ -345,6 +345,8 @@ pub enum Parameter {
     MaxVolumeChange,
     /// `solver.contactAugmentations`.
     ContactAugmentations,
+    /// `solver.contactIterations`.
+    ContactIterations,
     /// `solver.reuseIterations`.
     ReuseIterations,
     /// `solver.reuseTolerance`.
@@ -385,7 +387,7 @@ impl Parameter {
         Parameter::RayleighBeta,
     ];
     /// Solver block (3300 + position).
-    pub const SOLVER: [Parameter; 14] = [
+    pub const SOLVER: [Parameter; 15] = [
         Parameter::StepSize,
         Parameter::FullNewton,
         Parameter::Tolerance,
@@ -400,6 +402,7 @@ impl Parameter {
         Parameter::VolumeTolerance,
         Parameter::MaxSubstepDepth,
         Parameter::MaxStepError,
+        Parameter::ContactIterations,
     ];
 
     /// The parameter's value in a configuration. `mesh.level` is the level's integer.
@@ -441,6 +444,9 @@ impl Parameter {
             Parameter::MaxPenetrationIncrease => R(c.solver.max_penetration_increase * 1e3),
             Parameter::ContactAugmentations => {
                 I(i32::try_from(c.solver.contact_augmentations).unwrap_or(i32::MAX))
+            }
+            Parameter::ContactIterations => {
+                I(i32::try_from(c.solver.contact_iterations).unwrap_or(i32::MAX))
             }
             Parameter::ReuseIterations => {
                 I(i32::try_from(c.solver.reuse_iterations).unwrap_or(i32::MAX))
@@ -513,6 +519,10 @@ impl Parameter {
             Parameter::ContactAugmentations => {
                 c.solver.contact_augmentations =
                     usize::try_from(i).map_err(|_| format!("pass count {i} is negative"))?
+            }
+            Parameter::ContactIterations => {
+                c.solver.contact_iterations =
+                    usize::try_from(i).map_err(|_| format!("iteration count {i} is negative"))?
             }
             Parameter::ReuseIterations => {
                 c.solver.reuse_iterations =
@@ -1165,6 +1175,15 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some(0.0),
             Some(100.0),
             "Linearly implicit: contact multiplier updates and re-solves before a too-deep step is halved",
+        ),
+        Parameter::ContactIterations => info(
+            "solver.contactIterations",
+            None,
+            None,
+            None,
+            Some(0.0),
+            Some(100.0),
+            "Linearly implicit: further Newton iterations, from its end positions, of a step that ends beyond a contact bound, before the multiplier passes and the halving",
         ),
         Parameter::ReuseIterations => info(
             "solver.reuseIterations",

@@ -205,11 +205,13 @@ impl Model {
         let regime = Regime::Dynamic { h };
         match self.settings.mode {
             IntegrationMode::LinearlyImplicit => {
-                // One solve; if it ends beyond a contact bound (depth or deepening), update the
-                // contact multipliers at the trial positions (an Uzawa pass of the augmented
-                // Lagrangian) and solve the same step again from its start, up to
+                // One solve; if it ends beyond a contact bound (depth or deepening), iterate
+                // again from its end positions up to `contact_iterations` times, then update
+                // the contact multipliers at the trial positions (an Uzawa pass of the
+                // augmented Lagrangian) and solve the same step again from its start, up to
                 // `contact_augmentations` times, before rejecting it.
                 let mut pass = 0;
+                let mut iteration = 0;
                 let mut volume_pass = 0;
                 // The contact points' depths at the step's start, for the increase bound.
                 let start: Vec<Vec<f64>> = if self.settings.max_penetration_increase.is_finite() {
@@ -221,13 +223,25 @@ impl Model {
                 } else {
                     Vec::new()
                 };
+                // Whether the next solve is a contact iteration from the last one's end.
+                let mut iterate = false;
                 loop {
-                    self.assemble(regime, true, true)?;
-                    self.solve_newton_direction()?;
-                    report.newton_iterations += 1;
-                    self.x_iter.copy_from_slice(&self.x);
-                    self.q_iter.copy_from_slice(&self.q);
-                    self.set_trial(1.0);
+                    if iterate {
+                        // A Newton iteration with line search, as full Newton takes, from the
+                        // end positions (the damping's K⁰ stays the step start's); the line
+                        // search assembles residuals only.
+                        self.assemble(regime, true, false)?;
+                        let rn = self.residual_norm();
+                        self.line_searched_iteration(regime, rn, false, report)?;
+                        iterate = false;
+                    } else {
+                        self.assemble(regime, true, true)?;
+                        self.solve_newton_direction()?;
+                        report.newton_iterations += 1;
+                        self.x_iter.copy_from_slice(&self.x);
+                        self.q_iter.copy_from_slice(&self.q);
+                        self.set_trial(1.0);
+                    }
                     if self.x.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
                         return Err(StepError::NonFinite {
                             what: "positions".into(),
@@ -257,6 +271,12 @@ impl Model {
                                 continue;
                             }
                             break;
+                        }
+                        Err(_) if iteration < self.settings.contact_iterations => {
+                            // Another Newton iteration from the end positions, with the
+                            // contact the solve ran into in its tangent.
+                            iteration += 1;
+                            iterate = true;
                         }
                         Err(e) if pass >= self.settings.contact_augmentations => return Err(e),
                         Err(_) => {
@@ -356,30 +376,7 @@ impl Model {
             return Ok(0.0);
         }
         for it in 0..self.settings.max_newton_iterations {
-            self.solve_newton_direction()?;
-            report.newton_iterations += 1;
-            self.x_iter.copy_from_slice(&self.x);
-            self.q_iter.copy_from_slice(&self.q);
-            let mut s = 1.0;
-            loop {
-                self.set_trial(s);
-                match self.assemble(regime, true, false) {
-                    Ok(()) => {
-                        let rt = self.residual_norm();
-                        if rt <= (1.0 - 1e-4 * s) * rn || s <= MIN_LINE_SEARCH {
-                            rn = rt;
-                            break;
-                        }
-                    }
-                    Err(e @ (StepError::ElementInverted { .. } | StepError::NonFinite { .. })) => {
-                        if s <= MIN_LINE_SEARCH {
-                            return Err(e);
-                        }
-                    }
-                    Err(e) => return Err(e),
-                }
-                s *= 0.5;
-            }
+            rn = self.line_searched_iteration(regime, rn, true, report)?;
             if rn <= tol * r0 || rn <= floor {
                 return Ok(rn / r0);
             }
@@ -395,6 +392,43 @@ impl Model {
             iterations: self.settings.max_newton_iterations,
             relative_residual: rn / r0,
         })
+    }
+
+    /// One Newton iteration from the current x, q, whose residual (norm `rn`) and tangent are
+    /// assembled: solves for the direction and backtracks along it (Armijo on the residual norm,
+    /// down to a step of [`MIN_LINE_SEARCH`]), leaving the residual assembled at the new point,
+    /// and the tangent too when `want_matrix` (for a next iteration). Returns the new residual
+    /// norm.
+    fn line_searched_iteration(
+        &mut self,
+        regime: Regime,
+        rn: f64,
+        want_matrix: bool,
+        report: &mut StepReport,
+    ) -> Result<f64, StepError> {
+        self.solve_newton_direction()?;
+        report.newton_iterations += 1;
+        self.x_iter.copy_from_slice(&self.x);
+        self.q_iter.copy_from_slice(&self.q);
+        let mut s = 1.0;
+        loop {
+            self.set_trial(s);
+            match self.assemble(regime, want_matrix, false) {
+                Ok(()) => {
+                    let rt = self.residual_norm();
+                    if rt <= (1.0 - 1e-4 * s) * rn || s <= MIN_LINE_SEARCH {
+                        return Ok(rt);
+                    }
+                }
+                Err(e @ (StepError::ElementInverted { .. } | StepError::NonFinite { .. })) => {
+                    if s <= MIN_LINE_SEARCH {
+                        return Err(e);
+                    }
+                }
+                Err(e) => return Err(e),
+            }
+            s *= 0.5;
+        }
     }
 
     /// Static equilibrium with load stepping: for λ = 1/n, 2/n, …, 1 calls `ramp(model, λ)` (which

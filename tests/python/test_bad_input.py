@@ -7,7 +7,7 @@ import math
 import pytest
 
 import lipjaw_experiments as lx
-from harness import ERROR, OK, SEMANTICS_STEP, WARNING, Instance, STATUS_NAMES, drive, same_bits
+from harness import DISCARD, ERROR, OK, SEMANTICS_STEP, WARNING, Instance, STATUS_NAMES, drive, same_bits
 
 H = SEMANTICS_STEP
 INPUTS = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
@@ -77,7 +77,18 @@ def test_out_of_range_activation_is_clamped_with_warning(fmu, value, clamped):
         assert any(TARGET in r.message and r.status == WARNING for r in inst.logs()), inst.log_text()
         st, v = inst.get_real([TARGET])
         assert st == OK and v == [clamped]
-        assert inst.do_step(0.0, H) == OK
+        # The step takes the clamped value: the same status and bit-identical outputs as an
+        # instance given the clamped value itself. (A step input to full activation at the
+        # coarse level sits on the solver's thresholds: with the contact iteration of session 12
+        # this one is a clean fmi2Discard, without it it completes; over 100 ms after such
+        # inputs, 44 of the 48 single-set 0 → 1 inputs complete at levels 0 and 1 either way.)
+        st = inst.do_step(0.0, H)
+        assert st in (OK, DISCARD), STATUS_NAMES[st]
+        with Instance(fmu) as ref:
+            ref.initialize({lx.MESH_LEVEL_PARAM: 0})
+            assert ref.set_real([TARGET], [clamped]) == OK
+            assert ref.do_step(0.0, H) == st
+            assert same_bits(inst.outputs(), ref.outputs())
 
 
 def test_unknown_value_reference_is_error(fmu):

@@ -60,14 +60,18 @@ def _closure_at_10_mm(fmu_file, params: dict):
 
 def test_a_sustained_closure_holds_the_lips_closed_without_chatter(fmu_file):
     """Bilabial closure with the jaw 10 mm open (MODEL.md: closure is possible across a range of
-    jaw heights): the lips stay closed with the defaults and with one contact augmentation (the
-    closed-loop setting). Measured in session 11: with one augmentation and session 10's local
-    error bound, 0.5 mm, the linearly implicit steps alternate between open and closed lips, A
-    0–12 mm² from one 10 ms step to the next (full Newton holds them closed, A ≤ 0.02 mm²); the
-    default bound is 0.2 mm since. Level 1 chatters the same way (A 0–10.7 mm² at 0.5 mm, 0 at
-    0.2 mm)."""
+    jaw heights): the lips stay closed with the defaults, with one contact augmentation, and with
+    it at session 10's local error bound (0.5 mm). Measured in session 11: with one augmentation,
+    no contact iteration (then the only setting) and the 0.5 mm bound, the linearly implicit
+    steps alternate between open and closed lips, A 0–12 mm² from one 10 ms step to the next
+    (full Newton holds them closed, A ≤ 0.02 mm²); the default bound became 0.2 mm. Session 12
+    found the mechanism (the multiplier pass after a step that ran through the contact, see
+    `solver.contactIterations`) and the contact iteration, default 1, that holds the lips closed
+    at either bound."""
     assert max(_closure_at_10_mm(fmu_file, {})) < 0.1
     aug = {"solver.contactAugmentations": 1}
     assert max(_closure_at_10_mm(fmu_file, aug)) < 0.1
-    chatter = _closure_at_10_mm(fmu_file, {**aug, "solver.maxStepError": 0.5})
-    assert max(chatter) > 2.0, "the scenario no longer chatters at the old bound"
+    old_bound = {**aug, "solver.maxStepError": 0.5}
+    assert max(_closure_at_10_mm(fmu_file, old_bound)) < 0.1
+    chatter = _closure_at_10_mm(fmu_file, {**old_bound, "solver.contactIterations": 0})
+    assert max(chatter) > 2.0, "the scenario no longer chatters without the contact iteration"

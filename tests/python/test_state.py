@@ -128,10 +128,12 @@ def test_state_restores_bit_for_bit_in_the_closed_loop_setting(fmu):
     3's jaw16: the multiplier passes change the contact state within steps, so a restored state
     must carry the multipliers; the continuation after fmi2SetFMUstate equals the original bit
     for bit. (Until session 8 this ran U3L2 with the jaw at rest; on the session-8 anatomy no
-    20 ms step of U3L2 takes a pass, while jaw16's lower lip on the moving lower teeth does.)"""
+    20 ms step of U3L2 takes a pass, while jaw16's lower lip on the moving lower teeth does.)
+    The contact iteration (session 12's default) is off: it would take those steps first and
+    leave no pass to test; it keeps no state of its own."""
     h = 0.02
     params = {lx.MESH_LEVEL_PARAM: 0, lx.SCENE_JAW_PARAM: True, "solver.stepSize": h,
-              "solver.contactAugmentations": 1}
+              "solver.contactAugmentations": 1, "solver.contactIterations": 0}
     openers = dict(lx.EXPERIMENT3_OPENER_LEVELS)[16.0]
     inputs = {**INPUTS, **{m: lx.paper_ramp(openers) for m in lx.JAW_OPENERS}}
     with Instance(fmu, logging_on=True) as inst:
