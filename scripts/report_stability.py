@@ -104,16 +104,18 @@ def cases(fmu_vars: dict) -> dict[str, dict]:
                             "inputs": {**{s: _ramp(0.5) for s in U3L2}, **{m: _ramp(JAW16) for m in lx.JAW_OPENERS}},
                             "plan": [(0.025, 20)], "note": "experiment 3 jaw16, 20 steps of 25 ms"}
     # Session 5's closed-loop setting (the accuracy report's, on that anatomy): 20 ms steps with one
-    # contact augmentation. On the calibrated anatomy it is the "step=25ms" cases above.
-    C["U3L2 step=20ms aug=1"] = {"params": {"solver.stepSize": 0.02, "solver.contactAugmentations": 1},
+    # contact augmentation and, since session 12, no contact iteration (the pass alone); beside it
+    # the same steps with the defaults (one contact iteration, no pass). On the calibrated anatomy
+    # the closed-loop setting is the "step=25ms" cases above.
+    pass_alone = {"solver.contactAugmentations": 1, "solver.contactIterations": 0}
+    C["U3L2 step=20ms aug=1"] = {"params": {"solver.stepSize": 0.02, **pass_alone},
                                  "inputs": {s: _ramp(0.5) for s in U3L2}, "plan": [(0.02, 25)],
                                  "note": "paper ramp, 25 steps of 20 ms, one multiplier pass"}
-    C["jaw16 step=20ms aug=1"] = {"params": {"solver.stepSize": 0.02, "solver.contactAugmentations": 1,
-                                             "scene.jaw": True},
-                                  "inputs": {**{s: _ramp(0.5) for s in U3L2},
-                                             **{m: _ramp(JAW16) for m in lx.JAW_OPENERS}},
-                                  "plan": [(0.02, 25)],
-                                  "note": "experiment 3 jaw16, 25 steps of 20 ms, one multiplier pass"}
+    for name, extra, how in (("jaw16 step=20ms aug=1", pass_alone, "one multiplier pass"),
+                             ("jaw16 step=20ms", {}, "one contact iteration (the default)")):
+        C[name] = {"params": {"solver.stepSize": 0.02, "scene.jaw": True, **extra},
+                   "inputs": {**{s: _ramp(0.5) for s in U3L2}, **{m: _ramp(JAW16) for m in lx.JAW_OPENERS}},
+                   "plan": [(0.02, 25)], "note": f"experiment 3 jaw16, 25 steps of 20 ms, {how}"}
     anat = sorted(n for n in fmu_vars if n.startswith("anatomy."))
     C["anatomy=default (short ramp)"] = {**short, "params": {},
                                          "note": "control for the anatomy cases: U3L2 0 -> 0.5 over 100 ms, held to 200 ms"}
