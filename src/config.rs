@@ -80,14 +80,14 @@ pub struct SolverSettings {
     /// Linearly implicit step: how many further Newton iterations a solve that ends beyond a
     /// contact bound (deeper than `max_penetration`, or a contact point deepened by more than
     /// `max_penetration_increase`) takes from its end positions, where the contact it ran into
-    /// is in the linearisation, before the multiplier passes (`contact_augmentations`) and the
-    /// rejection. The one solve of a linearly implicit step is linearised at the step's start,
+    /// is in the linearisation (each with a backtracking line search on the residual, as full
+    /// Newton's), before the multiplier passes (`contact_augmentations`) and the rejection. The one solve of a linearly implicit step is linearised at the step's start,
     /// so a contact that opens or closes within the step is not in its tangent and the solve
     /// runs through it; the iteration corrects that, and the multipliers stay untouched.
     ///
     /// Default 1 since session 12, for two measurements:
     /// - **Sustained closure** (every OO set at 1.0, the jaw held 10 mm open; the closed-loop
-    ///   example's run replayed at level 0, 10 ms steps): with the default bounds plain
+    ///   example's commands replayed by `examples/replay_probe.rs` at level 0, 10 ms steps): with the default bounds plain
     ///   rejection takes 402 solves and 126 halvings over 1.5 s, one iteration 210 and 24 (level
     ///   1: 454 / 152 against 231 / 34). Where the multiplier pass (`contact_augmentations` = 1)
     ///   with the 0.5 mm error bound made the lips chatter (A 0–12 mm² from one 10 ms step to
