@@ -552,3 +552,94 @@ fn volume_multipliers_are_saved_and_restored() {
     m.step(0.02).unwrap();
     assert_eq!(m.save_state(), after);
 }
+
+/// A block falling onto fixed points just under its bottom face, node against node (the lip–lip
+/// contact's law): 10 ms linearly implicit steps with the given contact iterations. Returns the
+/// reports of the steps and the deepest penetration (m) over the accepted states.
+fn block_landing(contact_iterations: usize) -> (Vec<StepReport>, f64) {
+    use lipjaw::contact::{ContactParams, PairedNodeContact};
+    let mut spec = block_spec([4, 2, 2]);
+    // The floor: one fixed, element-free node 0.02 mm under each bottom-face node.
+    let bottom: Vec<usize> = (0..spec.mesh.nodes.len())
+        .filter(|&i| spec.mesh.nodes[i].y.abs() < 1e-12)
+        .collect();
+    let mut pairs = Vec::new();
+    for &i in &bottom {
+        let p = spec.mesh.nodes[i] - Vec3::new(0.0, 2e-5, 0.0);
+        spec.mesh.nodes.push(p);
+        spec.constraints.push(NodeConstraint::Fixed);
+        pairs.push((i, spec.mesh.nodes.len() - 1));
+    }
+    let areas = vec![0.01 * 0.004 / bottom.len() as f64; pairs.len()];
+    spec.contributors.push(Box::new(PairedNodeContact::new(
+        "floor",
+        pairs.clone(),
+        &areas,
+        ContactParams::default(),
+    )));
+    spec.gravity = Vec3::new(0.0, -9.81, 0.0);
+    spec.rayleigh_alpha = 19.0;
+    spec.settings.step_size = 0.01;
+    spec.settings.contact_iterations = contact_iterations;
+    // The contact bounds alone decide (the local error bound halves the first, impact step too).
+    spec.settings.max_step_error = f64::INFINITY;
+    let mut m = Model::new(spec).unwrap();
+    // Falling at 5 cm/s: the first step's solve, linearised with the floor out of reach, moves
+    // the block about v·h = 0.5 mm down, through the floor 0.02 mm below.
+    let x = m.positions().to_vec();
+    let v: Vec<Vec3> = (0..x.len())
+        .map(|i| {
+            if pairs.iter().any(|p| p.1 == i) {
+                Vec3::zeros()
+            } else {
+                Vec3::new(0.0, -0.05, 0.0)
+            }
+        })
+        .collect();
+    m.set_positions_velocities(&x, &v).unwrap();
+    let mut deepest = 0.0f64;
+    let reports = (0..10)
+        .map(|_| {
+            let r = m.step(0.01).unwrap();
+            let x = m.positions();
+            for &(u, l) in &pairs {
+                deepest = deepest.max(x[l].y - x[u].y);
+            }
+            r
+        })
+        .collect();
+    (reports, deepest)
+}
+
+#[test]
+fn a_contact_iteration_takes_the_step_that_runs_through_a_contact() {
+    let defaults = SolverSettings::default();
+    let (plain, plain_depth) = block_landing(0);
+    let (iterated, iterated_depth) = block_landing(1);
+    let halvings = |r: &[StepReport]| r.iter().map(|s| s.rejected).sum::<usize>();
+    let solves = |r: &[StepReport]| r.iter().map(|s| s.newton_iterations).sum::<usize>();
+    eprintln!(
+        "plain: {} halvings, {} solves, {:.4} mm deep; one iteration: {} halvings, {} solves, \
+         {:.4} mm deep",
+        halvings(&plain),
+        solves(&plain),
+        plain_depth * 1e3,
+        halvings(&iterated),
+        solves(&iterated),
+        iterated_depth * 1e3
+    );
+    // Measured: plain 10 halvings, 30 solves, 0.067 mm deep; one iteration no halving, 11
+    // solves (the landing step's two and one per step after), 0.002 mm deep.
+    // Plain rejection halves the landing step (the scenario provokes the bound) ...
+    assert!(
+        halvings(&plain) > 0,
+        "the landing no longer runs through the floor"
+    );
+    // ... the iteration takes it whole, in fewer solves, and lands no deeper than the bound on
+    // one step's deepening allows (from 0 at the start).
+    assert_eq!(halvings(&iterated), 0);
+    assert!(solves(&iterated) < solves(&plain));
+    for depth in [plain_depth, iterated_depth] {
+        assert!(depth <= defaults.max_penetration_increase, "{depth}");
+    }
+}
