@@ -69,7 +69,8 @@ class Combo:
     reuse_tol: float = 0.0
     #: Contact augmentations (``solver.contactAugmentations``): Uzawa passes of a linearly
     #: implicit step that ends beyond a contact bound before it is rejected and halved; 0, the
-    #: default, rejects at once.
+    #: default, has none. Every run takes the default contact iteration
+    #: (``solver.contactIterations`` = 1, session 12) before any pass.
     aug: int = 0
 
     @property
