@@ -102,6 +102,7 @@ const RELEASED: &[(&str, u32)] = &[
     ("solver.maxNewtonIterations", 3303),
     ("solver.maxSubstepDepth", 3312),
     ("solver.maxStepError", 3313),
+    ("solver.contactIterations", 3314),
 ];
 
 type Attrs = HashMap<String, String>;
