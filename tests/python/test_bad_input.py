@@ -123,6 +123,8 @@ INVALID = [
     ("solver.maxSubstepDepth", -1),
     ("solver.maxSubstepDepth", 21),
     ("solver.contactAugmentations", -1),
+    ("solver.contactIterations", -1),
+    ("solver.contactIterations", 101),
     ("solver.reuseIterations", -1),
     ("solver.reuseIterations", 1001),
     ("solver.reuseTolerance", 0.0),
