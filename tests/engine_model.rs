@@ -563,6 +563,7 @@ fn block_landing(contact_iterations: usize) -> (Vec<StepReport>, f64) {
     let bottom: Vec<usize> = (0..spec.mesh.nodes.len())
         .filter(|&i| spec.mesh.nodes[i].y.abs() < 1e-12)
         .collect();
+    let block_nodes = spec.mesh.nodes.len();
     let mut pairs = Vec::new();
     for &i in &bottom {
         let p = spec.mesh.nodes[i] - Vec3::new(0.0, 2e-5, 0.0);
@@ -586,13 +587,14 @@ fn block_landing(contact_iterations: usize) -> (Vec<StepReport>, f64) {
     let mut m = Model::new(spec).unwrap();
     // Falling at 5 cm/s: the first step's solve, linearised with the floor out of reach, moves
     // the block about v·h = 0.5 mm down, through the floor 0.02 mm below.
+    // (The floor's nodes, appended after the block's, stay at rest.)
     let x = m.positions().to_vec();
     let v: Vec<Vec3> = (0..x.len())
         .map(|i| {
-            if pairs.iter().any(|p| p.1 == i) {
-                Vec3::zeros()
-            } else {
+            if i < block_nodes {
                 Vec3::new(0.0, -0.05, 0.0)
+            } else {
+                Vec3::zeros()
             }
         })
         .collect();

@@ -236,10 +236,7 @@ impl Model {
                         iterate = false;
                     } else {
                         self.assemble(regime, true, true)?;
-                        self.solve_newton_direction()?;
-                        report.newton_iterations += 1;
-                        self.x_iter.copy_from_slice(&self.x);
-                        self.q_iter.copy_from_slice(&self.q);
+                        self.newton_direction(report)?;
                         self.set_trial(1.0);
                     }
                     if self.x.iter().any(|p| !p.iter().all(|c| c.is_finite())) {
@@ -394,6 +391,16 @@ impl Model {
         })
     }
 
+    /// Solves the assembled system for the Newton direction (one counted solve) and keeps the
+    /// current x, q as the point [`Model::set_trial`] steps from.
+    fn newton_direction(&mut self, report: &mut StepReport) -> Result<(), StepError> {
+        self.solve_newton_direction()?;
+        report.newton_iterations += 1;
+        self.x_iter.copy_from_slice(&self.x);
+        self.q_iter.copy_from_slice(&self.q);
+        Ok(())
+    }
+
     /// One Newton iteration from the current x, q, whose residual (norm `rn`) and tangent are
     /// assembled: solves for the direction and backtracks along it (Armijo on the residual norm,
     /// down to a step of [`MIN_LINE_SEARCH`]), leaving the residual assembled at the new point,
@@ -406,10 +413,7 @@ impl Model {
         want_matrix: bool,
         report: &mut StepReport,
     ) -> Result<f64, StepError> {
-        self.solve_newton_direction()?;
-        report.newton_iterations += 1;
-        self.x_iter.copy_from_slice(&self.x);
-        self.q_iter.copy_from_slice(&self.q);
+        self.newton_direction(report)?;
         let mut s = 1.0;
         loop {
             self.set_trial(s);
