@@ -20,7 +20,7 @@ per-cell table go to `<out>/best.json`.
 
 This fits documented anatomical parameters to the paper's tables (calibration); it never touches
 the outputs. Whether the result is adopted is a separate decision (findings, stability,
-experiment 3's jaw calibration), made and recorded by hand (README, "Least-squares calibration").
+experiment 3's jaw calibration), made and recorded by hand (docs/paper-agreement.md, "Least-squares calibration of the free anatomy").
 """
 
 from __future__ import annotations

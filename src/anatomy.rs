@@ -18,7 +18,7 @@ use std::fmt;
 /// lower end of the soft-tissue norm) and the rest gap raised from the fit's 3.7 to 4.15 mm so
 /// that upper 3 + lower 2 keeps its rounding area. At mesh level 1 it holds 8 of the 13
 /// findings of experiments 1–2 (5 before) and all of experiment 3, and lowers most RMS errors
-/// (README, "Least-squares calibration of the free anatomy"). The subject's measured dimensions
+/// (docs/paper-agreement.md, "Least-squares calibration of the free anatomy"). The subject's measured dimensions
 /// (mouth width, lip thicknesses, overbite, overjet, tissue thickness) keep their values. The
 /// values before it: gap 4, opening width 30, ring width 4, bow 2, extent 8, incisor edge −1.5,
 /// arch radius 45, lip heights 17 and 17, setbacks 0.
@@ -32,7 +32,7 @@ use std::fmt;
 /// findings; it moved `rest_lip_gap_mm` 4.15 → 3.85, `rest_opening_width_mm` 22 → 19.2,
 /// `margin_gap_extent_mm` 8.8 → 6.4, `upper_incisor_edge_mm` −1.8 → −2.4, `arch_radius_mm`
 /// 52.5 → 57.5, `lower_lip_height_mm` 18.5 → 19 and `upper_lip_setback_mm` 2 → 1.6 (the
-/// alveolar setback stays 2). README, "Least-squares calibration of the free anatomy".
+/// alveolar setback stays 2). docs/paper-agreement.md, "Least-squares calibration of the free anatomy".
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct AnatomyParams {
     /// Mouth width, corner to corner, measured along the dental arch (reference ≈ 52).
@@ -76,7 +76,7 @@ pub struct AnatomyParams {
     ///
     /// Calibration (superseded in session 6, see the type's documentation): the then default
     /// 30 mm (about 60 % of the mouth width) with a 4 mm midline gap was
-    /// chosen by a screen of experiments 1–2 (README, "Agreement with the paper"): rest widths
+    /// chosen by a screen of experiments 1–2 (docs/paper-agreement.md, "Calibration"): rest widths
     /// 20–52 mm × midline gaps 2–5 mm at mesh level 0, the best two checked at level 1, for the
     /// number of the paper's findings that hold and the RMS distance to its tables. Against the
     /// 52 mm / 2 mm lens it keeps every finding that held, adds the rounding area of upper 3 +
@@ -105,9 +105,9 @@ pub struct AnatomyParams {
     /// has the reason). It was 17 mm before (it had equalled `lower_lip_height_mm`), but the
     /// attachment then began at the first grid row deeper than 17 mm: 23.4 / 21.2 / 20.1 /
     /// 19.0 mm on levels 0 / 1 / 2 / 3, so the default level used 21.2 mm, which it keeps bit
-    /// for bit (at 21 mm, experiment 3's jaw16 fails at 10 ms steps: README). At 17 mm exactly
+    /// for bit (at 21 mm, experiment 3's jaw16 fails at 10 ms steps: docs/paper-agreement.md). At 17 mm exactly
     /// (the line snaps to the rings' end, 16.8 mm) the deep attachment reaches under ring 4 and
-    /// three of experiment 1's findings fail (README, "Deep attachments on every level").
+    /// three of experiment 1's findings fail (docs/paper-agreement.md, "Deep attachments on every level").
     /// Measured: moving it towards the chin (22 or 27 mm) leaves experiment 3's lip opening
     /// unchanged (H 14.7 mm at 10 mm jaw opening, level 1): the lower lip follows the jaw through
     /// the chin skin and the lateral rim, not through the deep attachment. With the patch
@@ -115,7 +115,7 @@ pub struct AnatomyParams {
     /// chin tissue is long enough to stretch and the lower lip follows the jaw less (H 15.1 →
     /// 12.4–13.1 mm at 10 mm jaw opening, level 0), but with the jaw at rest the lips then open
     /// more (upper 3 + lower 2 leaves the rounding range) and the deep-largest order of experiment
-    /// 1 breaks; not adopted (README, "Experiment 3: the lower lip follows the jaw"). (Those
+    /// 1 breaks; not adopted (docs/paper-agreement.md, "Experiment 3: the lower lip follows the jaw"). (Those
     /// openings were the old measure, the change of the incisor distance, under which "10 mm"
     /// lowered the incisors by 18.8 mm.) Re-measured with the jaw opening as the lower incisor's
     /// travel, openers recalibrated for each variant (level 1, 10/16/21 mm): `faceBottom` 40 +
@@ -133,7 +133,7 @@ pub struct AnatomyParams {
     /// this parameter (session 9), when the attachment began at the first grid row above
     /// `upper_lip_height_mm` (20.9 mm at levels 0, 1 and 3, 22.3 at level 2); both attachment
     /// edges now lie on a node line at every level, and level 1 is unchanged bit for bit
-    /// (README, "Deep attachments on every level").
+    /// (docs/paper-agreement.md, "Deep attachments on every level").
     pub maxilla_attachment_height_mm: f64,
     /// Exponent p of the canonical OO fibre loop, the superellipse |u/a|^p + |v/b|^p = 1 through
     /// the middle of the rings (dimensionless; not a length). 2 is an ellipse, whose fibres curve
@@ -141,7 +141,7 @@ pub struct AnatomyParams {
     /// opening); larger values square the loop off like the rectangular ring bands, with the
     /// curvature concentrated at the mouth corners. Default 4.
     ///
-    /// Measured (README, "Experiment 3: the lower lip follows the jaw"): the purse string is real
+    /// Measured (docs/paper-agreement.md, "Experiment 3: the lower lip follows the jaw"): the purse string is real
     /// but weak against the jaw. At 2 the lips close more with the jaw at rest (upper 3 + lower 2:
     /// A 28 → 10 mm², out of the rounding range; the deep-largest order of experiment 1 breaks)
     /// while experiment 3's opening height falls by only 1.5 mm (15.1 → 13.7 mm at 10 mm jaw
@@ -175,11 +175,11 @@ pub struct AnatomyParams {
     /// margin itself, and so the rest opening, stays as it is) and kept out to the rim. The
     /// fibres follow the bowed rows. A curved band under tension T presses towards its centre of
     /// curvature with T·κ, so bowed rings press the lips towards the opening, which straight
-    /// bands along a straight slit cannot (README, "Experiment 1: why a single ring does not
+    /// bands along a straight slit cannot (docs/paper-agreement.md, "Experiment 1: why a single ring does not
     /// close the lips").
     ///
     /// Calibration: the default 2 mm, with `margin_teeth_gap_mm` 4, was chosen by a screen of
-    /// experiments 1–3 (README, "Experiment 1: why a single ring does not close the lips"): bow
+    /// experiments 1–3 (docs/paper-agreement.md, "Experiment 1: why a single ring does not close the lips"): bow
     /// 0–6 mm × clearance 0–4 mm at mesh level 0, the leads checked at level 1, for the number of
     /// the paper's findings that hold. At level 1 it adds the deep rings' growing opening (T1
     /// "deep W, H, A grow with ring") and closes the lips completely with superficial ring 1,
@@ -240,7 +240,7 @@ pub struct AnatomyParams {
     /// anatomy the fast ramp below completes (U3L2 0 → 0.5 in 100 ms: OK at levels 0 and 1, 3
     /// and 6 sub-steps). The history:
     ///
-    /// Measured, not adopted then (default 0, the vertical lip): a screen of experiments 1–3 (README,
+    /// Measured, not adopted then (default 0, the vertical lip): a screen of experiments 1–3 (docs/paper-agreement.md,
     /// "Experiment 1: the upper lip's profile"; skin setback 0–4 mm × alveolar setback 0–6 mm at
     /// mesh level 0, the leads checked at level 1) found 2 mm (with `upper_alveolar_setback_mm`
     /// 2; the lower end of the norm) best. At level 1 it adds "protrusion grows with ring" in the deep and the

@@ -204,7 +204,7 @@ def test_25_ms_steps_at_the_coarse_level(fmu, scene):
     25 ms, plain step rejection) at the coarse level completes in at most 60 % of the 5 ms run's
     solves and stays near it (measured: U3L2 20 solves, Pu 0.25 mm from the 5 ms run; jaw16 52
     solves). Session 5's setting, 20 ms with one contact augmentation, is path-sensitive on this
-    anatomy (U3L2's W 31.7 against 16.1 mm at 5 ms; README, "Choices and why");
+    anatomy (U3L2's W 31.7 against 16.1 mm at 5 ms; docs/accuracy-stability-speed.md);
     tests/step_acceptance.rs keeps its mechanism on the anatomy before the calibration."""
     base = dict(rs.cases(fmu.vars)[f"{scene} step=25ms"])
     fast = rs.child({"fmu_dir": str(fmu.dir), "level": 0, "case": base})
