@@ -130,7 +130,10 @@ impl SimState {
             return Err("not a LipJaw state (bad header)".into());
         }
         let n = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
-        let expected = 16 + 8 * (1 + 24 + 9) + n.checked_mul(8).ok_or("state length overflows")?;
+        let expected = n
+            .checked_mul(8)
+            .and_then(|b| b.checked_add(16 + 8 * (1 + 24 + 9)))
+            .ok_or("state length overflows")?;
         if bytes.len() != expected {
             return Err(format!(
                 "state has {} bytes, expected {expected}",
@@ -145,9 +148,17 @@ impl SimState {
         oo.iter_mut().for_each(|v| *v = it.next().unwrap());
         let mut jaw = [0.0; 9];
         jaw.iter_mut().for_each(|v| *v = it.next().unwrap());
+        let values: Vec<f64> = it.collect();
+        // A state this library wrote has a finite time and values, and activations in [0, 1].
+        if !time.is_finite() || values.iter().any(|v| !v.is_finite()) {
+            return Err("state holds a non-finite time or value".into());
+        }
+        if oo.iter().chain(&jaw).any(|a| !(0.0..=1.0).contains(a)) {
+            return Err("state holds an activation outside [0, 1]".into());
+        }
         Ok(SimState {
             time,
-            values: it.collect(),
+            values,
             oo_activation: oo,
             jaw_activation: jaw,
         })

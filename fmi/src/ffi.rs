@@ -187,20 +187,32 @@ unsafe fn slice_mut<'a, T>(p: *mut T, n: usize) -> Option<&'a mut [T]> {
 }
 
 fn null_error(inst: &mut Instance, call: Call, what: &str) -> Status {
-    let msg = format!("{}: {what} is NULL", call.name());
+    arg_error(inst, call, what, "NULL")
+}
+
+fn arg_error(inst: &mut Instance, call: Call, what: &str, why: &str) -> Status {
+    let msg = format!("{}: {what} is {why}", call.name());
     inst.log(Status::Error, crate::instance::Category::Error, &msg);
     Status::Error
 }
 
+/// A C string as UTF-8, or why it is not one: "NULL", or "not UTF-8 (…)" with the bytes shown
+/// lossily (FMI strings are UTF-8).
+///
 /// # Safety
 /// NULL or a NUL-terminated string.
-unsafe fn opt_str<'a>(p: *const c_char) -> Option<&'a str> {
+unsafe fn c_str<'a>(p: *const c_char) -> Result<&'a str, String> {
     if p.is_null() {
-        None
-    } else {
-        // SAFETY: per the function's contract.
-        unsafe { CStr::from_ptr(p) }.to_str().ok()
+        return Err("NULL".into());
     }
+    // SAFETY: per the function's contract.
+    let c = unsafe { CStr::from_ptr(p) };
+    c.to_str().map_err(|_| {
+        format!(
+            "not UTF-8 (\"{}\"; FMI strings are UTF-8)",
+            String::from_utf8_lossy(c.to_bytes())
+        )
+    })
 }
 
 // ---------------------------------------------------------------------------------------------
@@ -235,9 +247,9 @@ pub unsafe extern "C" fn fmi2Instantiate(
 ) -> Fmi2Component {
     // SAFETY: per the function's contract.
     let cb = unsafe { functions.as_ref() };
-    let name = unsafe { opt_str(instance_name) };
+    let name = unsafe { c_str(instance_name) };
     let log_error = |msg: &str| {
-        if let Some(mut l) = cb.and_then(|cb| c_logger(cb, name.unwrap_or("?"))) {
+        if let Some(mut l) = cb.and_then(|cb| c_logger(cb, name.as_deref().unwrap_or("?"))) {
             l(Status::Error, "logStatusError", msg);
         }
     };
@@ -246,36 +258,34 @@ pub unsafe extern "C" fn fmi2Instantiate(
             log_error(msg);
             std::ptr::null_mut()
         };
-        let Some(name) = name.filter(|n| !n.is_empty()) else {
-            let why = if instance_name.is_null() {
-                "NULL".to_string()
-            } else {
-                // SAFETY: not NULL, NUL-terminated per the function's contract.
-                let bytes = unsafe { CStr::from_ptr(instance_name) }.to_bytes();
-                if bytes.is_empty() {
-                    "empty".to_string()
-                } else {
-                    format!(
-                        "not UTF-8 (\"{}\"; FMI strings are UTF-8)",
-                        String::from_utf8_lossy(bytes)
-                    )
-                }
-            };
-            return fail(&format!("fmi2Instantiate: the instance name is {why}"));
+        let name = match name.as_deref() {
+            Ok("") => Err("empty".to_string()),
+            other => other.map_err(Clone::clone),
+        };
+        let name = match name {
+            Ok(n) => n,
+            Err(why) => return fail(&format!("fmi2Instantiate: the instance name is {why}")),
         };
         if fmu_type != 1 {
             return fail(
                 "fmi2Instantiate: LipJaw is a co-simulation FMU only (fmuType must be fmi2CoSimulation)",
             );
         }
-        let Some(guid) = (unsafe { opt_str(guid) }) else {
-            return fail("fmi2Instantiate: the GUID is NULL");
+        let guid = match unsafe { c_str(guid) } {
+            Ok(g) => g,
+            Err(why) => return fail(&format!("fmi2Instantiate: the GUID is {why}")),
         };
         let inject = injected_panic();
         if inject == Ok(Some("fmi2Instantiate")) {
             panic!("fault injected by {INJECT_PANIC_VAR}=fmi2Instantiate");
         }
-        let res = unsafe { opt_str(resource_location) };
+        let res = match unsafe { c_str(resource_location) } {
+            Ok(r) => Some(r),
+            Err(_) if resource_location.is_null() => None,
+            Err(why) => {
+                return fail(&format!("fmi2Instantiate: the resource location is {why}"));
+            }
+        };
         let logger = cb.and_then(|cb| c_logger(cb, name));
         match Instance::new(name, guid, res, logger, logging_on != 0) {
             Ok(mut i) => {
@@ -338,9 +348,9 @@ pub unsafe extern "C" fn fmi2SetDebugLogging(
             };
             let mut names = Vec::with_capacity(n);
             for &p in ptrs {
-                match opt_str(p) {
-                    Some(s) => names.push(s),
-                    None => return null_error(inst, call, "a category name"),
+                match c_str(p) {
+                    Ok(s) => names.push(s),
+                    Err(why) => return arg_error(inst, call, "a category name", &why),
                 }
             }
             inst.set_debug_logging(logging_on != 0, &names)

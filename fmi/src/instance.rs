@@ -259,13 +259,11 @@ impl Instance {
         }
     }
 
-    /// `fmi2SetDebugLogging`: no categories switches all; an unknown category is an error and
-    /// changes nothing.
+    /// `fmi2SetDebugLogging` as FMI 2.0 §2.1.5 words it: `loggingOn` false switches debug
+    /// logging off; true with no categories switches every category on, and true with categories
+    /// logs only those. An unknown category is an error and changes nothing. (Errors are logged
+    /// whatever this says: [`Instance::logs`].)
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status {
-        if categories.is_empty() {
-            self.enabled = [on; 6];
-            return Status::Ok;
-        }
         let mut idx = Vec::with_capacity(categories.len());
         for c in categories {
             match LOG_CATEGORIES.iter().position(|(n, _)| n == c) {
@@ -279,8 +277,11 @@ impl Instance {
                 }
             }
         }
-        for i in idx {
-            self.enabled[i] = on;
+        self.enabled = [on && categories.is_empty(); 6];
+        if on {
+            for i in idx {
+                self.enabled[i] = true;
+            }
         }
         Status::Ok
     }
@@ -898,15 +899,34 @@ impl Instance {
             let bits = r.u64()?;
             let v = match (tag, var.var_type) {
                 (0, VarType::Real) => Value::Real(f64::from_bits(bits)),
-                (1, VarType::Integer) => Value::Integer(bits as i64 as i32),
-                (2, VarType::Boolean) => Value::Boolean(bits != 0),
+                (1, VarType::Integer) => Value::Integer(
+                    i32::try_from(bits as i64)
+                        .map_err(|_| format!("value of {} is not a 32-bit integer", var.name))?,
+                ),
+                (2, VarType::Boolean) if bits <= 1 => Value::Boolean(bits == 1),
                 _ => {
                     return Err(format!(
-                        "value of {} has the wrong type tag {tag}",
+                        "value of {} has the wrong type tag {tag} or a bad value",
                         var.name
                     ));
                 }
             };
+            // An input is stored clamped to its range and an output is never NaN, so a state
+            // with either is not one this binary wrote. (Parameters may hold anything before
+            // initialisation; `set_fmu_state` validates them with the simulation's.)
+            let x = v.as_real().unwrap_or(0.0);
+            let bad = match var.causality {
+                Causality::Input => {
+                    !x.is_finite()
+                        || var.min.is_some_and(|lo| x < lo)
+                        || var.max.is_some_and(|hi| x > hi)
+                }
+                Causality::Output => x.is_nan(),
+                Causality::Parameter | Causality::CalculatedParameter => false,
+            };
+            if bad {
+                return Err(format!("value of {} ({x}) is outside its range", var.name));
+            }
             values.push(v);
         }
         let sim = match r.u8()? {
@@ -918,6 +938,26 @@ impl Instance {
         };
         if r.at != bytes.len() {
             return Err(format!("{} trailing bytes", bytes.len() - r.at));
+        }
+        // `get_fmu_state` saves the simulation exactly in the states that have one (after a
+        // fault, the error state has none).
+        let needs_sim = match state {
+            State::Instantiated | State::InitializationMode => Some(false),
+            State::StepComplete | State::StepFailed | State::Terminated => Some(true),
+            State::Error => None,
+        };
+        if needs_sim.is_some_and(|n| n != sim.is_some()) {
+            return Err(format!(
+                "a state in {state:?} {} a simulation",
+                if sim.is_some() {
+                    "cannot carry"
+                } else {
+                    "must carry"
+                }
+            ));
+        }
+        if !time.is_finite() || !start_time.is_finite() || (has_stop && !stop.is_finite()) {
+            return Err("the state's times are not finite".into());
         }
         Ok(FmuState {
             state,
@@ -1084,6 +1124,49 @@ mod tests {
         // Drift of summed steps is tolerated.
         assert_eq!(i.do_step(0.005 + 1e-17, 0.005), Status::Ok);
         assert_eq!(i.state(), State::StepComplete);
+    }
+
+    #[test]
+    fn deserialize_refuses_states_this_binary_cannot_have_written() {
+        let (mut i, _) = instance();
+        let state = i.get_fmu_state();
+        let bytes = i.serialize(&state);
+        assert!(i.deserialize(&bytes).is_ok());
+        let guid_len = u32::from_le_bytes(bytes[8..12].try_into().unwrap()) as usize;
+        let tag = 12 + guid_len;
+        // A step-complete state must carry a simulation.
+        let mut b = bytes.clone();
+        b[tag] = 2;
+        assert!(i.deserialize(&b).unwrap_err().contains("must carry"));
+        // The values follow the state tag, the three times, the stop flag and their count; each
+        // is a type tag and eight bytes.
+        let values = tag + 1 + 8 + 8 + 1 + 8 + 4;
+        let bits_of = |name: &str| {
+            let k = i.table.variables().iter().position(|v| v.name == name);
+            values + 9 * k.unwrap_or_else(|| panic!("{name}")) + 1
+        };
+        for (name, bits, what) in [
+            ("mesh.halfModel", 2u64, "bad value"),
+            ("mesh.level", 1u64 << 40, "32-bit"),
+            ("OO.upper.S1", 1.5f64.to_bits(), "outside its range"),
+            ("OO.upper.S1", f64::NAN.to_bits(), "outside its range"),
+        ] {
+            let mut b = bytes.clone();
+            let at = bits_of(name);
+            b[at..at + 8].copy_from_slice(&bits.to_le_bytes());
+            let e = i.deserialize(&b).unwrap_err();
+            assert!(e.contains(what) && e.contains(name), "{name}: {e}");
+        }
+        // A simulation block whose length field overflows the size check (8·n + 288 wraps to
+        // 280 for n = 2^61 − 1) is refused, not read past its end.
+        let mut sim = b"LIPJAWS1".to_vec();
+        sim.extend_from_slice(&((1u64 << 61) - 1).to_le_bytes());
+        sim.resize(280, 0);
+        assert!(
+            SimState::from_bytes(&sim)
+                .unwrap_err()
+                .contains("overflows")
+        );
     }
 
     #[test]

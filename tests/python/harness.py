@@ -158,6 +158,11 @@ def parse_start(v):
 _DEFAULT = object()
 
 
+def _c_string(s: str | bytes | None) -> bytes | None:
+    """A str as UTF-8; bytes as given (to pass strings that are not UTF-8); None as NULL."""
+    return s if s is None or isinstance(s, bytes) else s.encode()
+
+
 class Instance:
     """One FMU instance. Every ``call``/``set_*``/``get_*``/``do_step`` returns the raw status.
 
@@ -165,8 +170,9 @@ class Instance:
     whose logger is NULL) or ``"null"`` (a NULL callbacks struct).
     """
 
-    def __init__(self, fmu: Fmu, name: str | None = "lipjaw", guid: str | None = _DEFAULT,
-                 resource_location: str | None = _DEFAULT, null_memory: bool = False,
+    def __init__(self, fmu: Fmu, name: str | None = "lipjaw",
+                 guid: str | bytes | None = _DEFAULT,
+                 resource_location: str | bytes | None = _DEFAULT, null_memory: bool = False,
                  logging_on: bool = False, library_dir: pathlib.Path | None = None,
                  callbacks: str = "collect"):
         assert callbacks in ("collect", "null-logger", "null"), callbacks
@@ -183,8 +189,8 @@ class Instance:
         self.component = f(
             None if name is None else name.encode(),
             CO_SIMULATION,
-            None if g is None else g.encode(),
-            None if rl is None else rl.encode(),
+            _c_string(g),
+            _c_string(rl),
             None if callbacks == "null" else byref(self.callbacks),
             FMI2_FALSE,
             FMI2_TRUE if logging_on else FMI2_FALSE,

@@ -51,6 +51,20 @@ def test_modified_guid_through_fmpy_is_refused(fmu):
     s.freeLibrary()
 
 
+@pytest.mark.parametrize("what", ["GUID", "resource location"])
+def test_strings_that_are_not_utf8_are_named_as_such(fmu, what):
+    """FMI strings are UTF-8: a GUID or resource location that is not is refused with that
+    reason (not as NULL, and not dropped silently)."""
+    kw = {"guid": fmu.md.guid.encode() + b"\xff"} if what == "GUID" else \
+        {"resource_location": fmu.resource_uri().encode() + b"\xff"}
+    inst = Instance(fmu, **kw)
+    try:
+        assert not inst.component, f"instantiate accepted a {what} that is not UTF-8"
+        assert any(f"the {what} is not UTF-8" in r.message for r in inst.logs()), inst.log_text()
+    finally:
+        inst.free()
+
+
 @pytest.mark.parametrize("name", [None, ""])
 def test_null_or_empty_instance_name_returns_null(fmu, name):
     inst = Instance(fmu, name=name)
@@ -453,6 +467,19 @@ def test_null_pointers_are_refused_not_crashing(fmu):
             assert inst.call("fmi2SetReal", None, 1, None) == ERROR
             assert inst.call("fmi2GetFMUstate", None) == ERROR
             assert inst.call("fmi2GetRealStatus", 2, None) == ERROR
+            assert inst.call("fmi2GetBooleanStatus", 2, None) == ERROR
+            assert inst.call("fmi2SetDebugLogging", 1, 1, None) == ERROR, "categories NULL"
+            st, s = inst.get_state()
+            assert st == OK
+            assert inst.call("fmi2SerializedFMUstateSize", s, None) == ERROR
+            size = ctypes.c_size_t()
+            assert inst.call("fmi2SerializedFMUstateSize", s, ctypes.byref(size)) == OK
+            assert inst.call("fmi2SerializeFMUstate", s, None, size.value) == ERROR
+            state = ctypes.c_void_p()
+            assert inst.call("fmi2DeSerializeFMUstate", None, size.value,
+                             ctypes.byref(state)) == ERROR
+            assert inst.call("fmi2DeSerializeFMUstate", b"x", 1, None) == ERROR
+            assert inst.free_state(s) == OK
             assert inst.do_step(0.0, H) == OK
     code = run_isolated(body)
     assert code == 0, f"child exited with {code} (negative: killed by signal)"
@@ -514,3 +541,22 @@ def test_two_instances_in_two_threads_are_independent(fmu):
     assert not errors, errors
     assert all(same_bits(x, y) for x, y in zip(got["a"], ref["a"]))
     assert all(same_bits(x, y) for x, y in zip(got["b"], ref["b"]))
+
+
+def test_booleans_cross_the_abi_as_four_byte_ints(fmu):
+    """fmi2Boolean is a C int: SetBoolean reads, and GetBoolean writes, four bytes per value, and
+    GetBoolean writes exactly fmi2True (1) or fmi2False (0). The values are chosen so that a
+    one-byte reading of the first int would give (False, False), and the read buffer is pre-filled
+    with 0x7f7f7f7f, which a one-byte writer would leave in the upper bytes."""
+    with Instance(fmu) as inst:
+        assert inst.setup(0.0, None) == OK
+        names = [lx.SCENE_JAW_PARAM, "mesh.halfModel"]
+        vrs = (ctypes.c_uint * 2)(*inst._vrs(names))
+        assert inst.call("fmi2SetBoolean", vrs, 2, (ctypes.c_int * 2)(0, 1)) == OK
+        assert inst.set_integer([lx.MESH_LEVEL_PARAM], [0]) == OK
+        assert inst.call("fmi2EnterInitializationMode") == OK
+        assert inst.call("fmi2ExitInitializationMode") == OK, inst.log_text()
+        out = (ctypes.c_int * 3)(0x7F7F7F7F, 0x7F7F7F7F, 0x7F7F7F7F)
+        get = (ctypes.c_uint * 3)(*inst._vrs([lx.CLOSED_OUTPUT] + names))
+        assert inst.call("fmi2GetBoolean", get, 3, out) == OK
+        assert out[0] in (0, 1) and list(out)[1:] == [0, 1], list(out)

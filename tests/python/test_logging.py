@@ -30,6 +30,14 @@ def test_unknown_category_is_error(fmu):
         assert any("noSuchCategory" in r.message for r in inst.logs()), inst.log_text()
 
 
+def test_category_name_that_is_not_utf8_is_named_as_such(fmu):
+    with Instance(fmu) as inst:
+        arr = (ctypes.c_char_p * 1)(b"log\xff")
+        assert inst.call("fmi2SetDebugLogging", 1, 1, arr) == ERROR
+        assert any("a category name is not UTF-8" in r.message for r in inst.logs()), \
+            inst.log_text()
+
+
 def test_percent_in_message_stays_literal(fmu):
     """The unknown category's name is echoed; printf directives in it must not be expanded."""
     name = "bogus%d%%x%s"
@@ -87,3 +95,26 @@ def test_the_solver_line_names_what_halved_the_steps(fmu):
         n = int(lines[0].split(" halved")[0].split(", ")[-1])
         assert n > 0, lines[0]
         assert f"{n} halved ({n} maxStepError)" in lines[0], lines[0]
+
+
+def _debug_categories(inst, since):
+    """Categories of the non-error messages logged after the first `since` records."""
+    return {r.category for r in inst.logs()[since:] if r.status < ERROR}
+
+
+def test_set_debug_logging_follows_the_standard(fmu):
+    """FMI 2.0 §2.1.5: loggingOn with no categories switches every category on, with categories
+    only those are logged, and loggingOn false switches debug logging off."""
+    with Instance(fmu, logging_on=False) as inst:
+        assert _set_logging(inst, True, []) == OK
+        n = len(inst.logs())
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert "logCalls" in _debug_categories(inst, n), "zero categories must switch all on"
+        assert _set_logging(inst, True, ["logSolver"]) == OK
+        n = len(inst.logs())
+        assert inst.do_step(0.0, lx.COMM_STEP) == OK
+        assert _debug_categories(inst, n) == {"logSolver"}, inst.log_text()
+        assert _set_logging(inst, False, ["logSolver"]) == OK
+        n = len(inst.logs())
+        assert inst.do_step(lx.COMM_STEP, lx.COMM_STEP) == OK
+        assert _debug_categories(inst, n) == set(), inst.log_text()
