@@ -396,6 +396,18 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
 pub const OO_LOOP_EXPONENT_RANGE: (f64, f64) = (1.5, 10.0);
 
 impl AnatomyParams {
+    /// The upper and lower mid-incisor points at rest (occlusion), in m: the upper incisal edge
+    /// on the midline at the lip opening's depth, and the lower incisor tip above it by the
+    /// overbite and behind it by the overjet. The face generator's jaw frame, the mandible's
+    /// rest incisor point and the jaw-opening measure all start from these.
+    pub fn incisor_points_m(&self) -> (crate::Vec3, crate::Vec3) {
+        let e = self.upper_incisor_edge_mm;
+        (
+            crate::Vec3::new(0.0, e, 0.0) * 1e-3,
+            crate::Vec3::new(0.0, e + self.overbite_mm, -self.overjet_mm) * 1e-3,
+        )
+    }
+
     /// The defaults before the session-6 calibration (see the type's documentation), with the
     /// canonical loop's fibres everywhere (`ooLipLineRings` 0, the rule before session 7): the
     /// anatomy on which the solver tests' contact scenarios were found and the accuracy and

@@ -38,6 +38,11 @@ pub enum MassKind {
 /// better at 25 ms (20 solves, 0.25 mm), but jaw16 halves 26 times there (72 solves, 0.86 mm).
 pub const DEFAULT_STEP_SIZE: f64 = 0.01;
 
+/// Smallest `SolverSettings::step_size` (s) a configuration may set: below it the step count of
+/// one communication step overflows (a 1e-300 s step hung the run). The stability report's
+/// shortest steps are 10 µs; halving may go below this bound.
+pub const MIN_STEP_SIZE: f64 = 1e-9;
+
 /// Time-integration and solver tunables.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct SolverSettings {

@@ -211,28 +211,38 @@ fn config_error(parameter: &str, message: impl Into<String>) -> ConfigError {
 /// Checks the material and solver constants, naming the first bad one as the FMU does.
 fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
     let m = &cfg.materials;
-    let t = &m.tissue;
+    // The material laws' own checks, under the FMU's names (material.rs's `tissue.c10`,
+    // `muscle.sigma_max`, … become `material.c10`, `material.sigmaMax`, …).
+    if let Err(e) = m.tissue.validate().and_then(|()| m.muscle.validate()) {
+        let name = match e.parameter.rsplit('.').next().unwrap_or("") {
+            "bulk_modulus" => "bulkModulus",
+            "sigma_max" => "sigmaMax",
+            "lambda_star" => "lambdaStar",
+            other => other,
+        };
+        return Err(config_error(
+            &format!("material.{name}"),
+            format!("{} {}", e.value, e.requirement),
+        ));
+    }
     let positive = [
-        ("material.c10", t.c10),
-        ("material.bulkModulus", t.bulk_modulus),
-        ("material.density", m.density),
-        ("material.sigmaMax", m.muscle.sigma_max),
-        ("material.lambdaStar", m.muscle.lambda_star),
-        ("solver.stepSize", cfg.solver.step_size),
-        ("solver.tolerance", cfg.solver.tolerance),
+        ("material.density", m.density, 0.0),
+        (
+            "solver.stepSize",
+            cfg.solver.step_size,
+            crate::config::MIN_STEP_SIZE,
+        ),
+        ("solver.tolerance", cfg.solver.tolerance, 0.0),
     ];
-    for (name, v) in positive {
-        if !(v.is_finite() && v > 0.0) {
-            return Err(config_error(name, format!("{v} must be finite and > 0")));
+    for (name, v, lo) in positive {
+        if !(v.is_finite() && v > lo) {
+            return Err(config_error(
+                name,
+                format!("{v:?} must be finite and > {lo:?}"),
+            ));
         }
     }
     let non_negative = [
-        ("material.c01", t.c01),
-        ("material.c11", t.c11),
-        ("material.c20", t.c20),
-        ("material.c02", t.c02),
-        ("material.c3", m.muscle.c3),
-        ("material.c4", m.muscle.c4),
         ("material.rayleighAlpha", m.rayleigh_alpha),
         ("material.rayleighBeta", m.rayleigh_beta),
     ];
@@ -241,8 +251,11 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
             return Err(config_error(name, format!("{v} must be finite and ≥ 0")));
         }
     }
-    if m.muscle.lambda_star <= 1.0 {
-        return Err(config_error("material.lambdaStar", "must be > 1"));
+    if cfg.solver.volume_tolerance.is_nan() || cfg.solver.volume_tolerance < 0.0 {
+        return Err(config_error(
+            "solver.volumeTolerance",
+            format!("{} must be ≥ 0", cfg.solver.volume_tolerance),
+        ));
     }
     // Acceptance bounds of a step: positive, or infinite to disable the check.
     let s = &cfg.solver;

@@ -205,6 +205,13 @@ fn two_deformable_surfaces_pressed_together_two_pass() {
     );
     assert!(transmitted > 0.9 * load);
     assert!(c.max_penetration(&x) <= 0.1 * MM);
+    // The per-point depths (for the solver's per-point increase bound): one per slave of each
+    // pass, their largest the contact's largest.
+    let p = c.penetrations(&x);
+    assert_eq!(p.len(), pa.gaps(&x).len() + pb.gaps(&x).len());
+    let deepest = p.iter().fold(0.0f64, |m, &d| m.max(d));
+    assert_eq!(deepest, c.max_penetration(&x));
+    assert!(p.iter().filter(|&&d| d > 0.0).count() > 1, "{p:?}");
 }
 
 #[test]

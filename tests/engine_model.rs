@@ -39,8 +39,11 @@ impl RigidBodyDofs for SliderPendulum {
         hess[3] = ddrot;
         self.pivot + Vec3::new(q[0], 0.0, 0.0) + rot
     }
-    fn mass_matrix(&self, _q: &[f64], out: &mut [f64]) {
-        out.copy_from_slice(&[0.05, 0.0, 0.0, 2e-5]);
+    fn mass_matrix(&self, q: &[f64], out: &mut [f64]) {
+        // Configuration-dependent, as a slider carrying a pendulum's is (m l cos θ coupling), so
+        // that the tangent needs ∂M/∂q · acceleration.
+        let m01 = 5e-4 * q[1].cos();
+        out.copy_from_slice(&[0.05, m01, m01, 2e-5]);
     }
     fn applied_forces(
         &self,
@@ -182,7 +185,7 @@ fn check_tangent(model: &mut Model, regime: Regime) {
         .collect();
     let amax = a.iter().fold(0.0f64, |m, v| m.max(v.abs()));
     let h = 1e-8;
-    let mut worst = 0.0f64;
+    let mut fd = vec![0.0; n * n];
     for c in 0..n {
         let mut up = u0.clone();
         up[c] += h;
@@ -193,12 +196,20 @@ fn check_tangent(model: &mut Model, regime: Regime) {
         model.set_unknowns(&um).unwrap();
         let rm = model.evaluate(regime, false).unwrap().to_vec();
         for r in 0..n {
-            let fd = (rp[r] - rm[r]) / (2.0 * h);
-            worst = worst.max((fd - a[r * n + c]).abs());
+            fd[r * n + c] = (rp[r] - rm[r]) / (2.0 * h);
+        }
+    }
+    // The solver is symmetric, and the body's inertia term ∂M/∂q · acceleration is not: the
+    // matrix must be the Jacobian's symmetric part (every other term is symmetric itself).
+    let mut worst = 0.0f64;
+    for r in 0..n {
+        for c in 0..n {
+            let sym = 0.5 * (fd[r * n + c] + fd[c * n + r]);
+            worst = worst.max((sym - a[r * n + c]).abs());
         }
     }
     assert!(
-        worst <= 1e-6 * amax,
+        worst <= 1e-8 * amax,
         "coupled tangent error {worst:e} of {amax:e} ({regime:?})"
     );
     model.set_unknowns(&u).unwrap();

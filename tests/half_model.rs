@@ -254,8 +254,11 @@ fn length_differences(h: &LipMetrics, f: &LipMetrics) -> [f64; 5] {
 /// contact from 0.13 to 0.5 mm. The default bound on the deepening per step
 /// (`solver.max_penetration_increase`, 0.1 mm) halves such steps; both models complete and agree.
 ///
-/// The openers are held at 0.21875, jaw16's level before the jaw opening became the lower
-/// incisor's travel: the scenario needs that deeper, faster opening (24 mm of incisor travel;
+/// The openers are held at 0.21, near 0.21875, jaw16's level before the jaw opening became the
+/// lower incisor's travel: the scenario needs that deeper, faster opening (about 24 mm of incisor
+/// travel; which level provokes the defect unchecked is chaotic: after session 13 made the jaw's
+/// tangent exact, 0.21875 stays at |J − 1| = 0.027 and 0.21 reaches 0.44 (0.20: 0.026, 0.215:
+/// 0.38, 0.2225–0.23: 0.027);
 /// today's jaw16 level, 16 mm, no longer provokes the defect unchecked: |J − 1| = 0.02), and the
 /// straight, backed lips it was found on (with today's bowed rings and margin clearance the
 /// unchecked run stays at |J − 1| = 0.027). The local error control (`solver.max_step_error`,
@@ -269,7 +272,7 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
             MeshLevel::Coarse,
             half_model,
             bounds,
-            Some((0.21875, straight_backed_lips())),
+            Some((0.21, straight_backed_lips())),
         )
     };
     let solver = SimulationConfig::default().solver;

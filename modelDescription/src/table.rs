@@ -1122,9 +1122,9 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some("Time"),
             Some("s"),
             Some("ms"),
-            Some(0.0),
+            Some(lipjaw::config::MIN_STEP_SIZE),
             None,
-            "Largest internal time step (> 0); communication steps are split into steps no larger",
+            "Largest internal time step (at least 1 ns); communication steps are split into steps no larger",
         ),
         Parameter::FullNewton => flag(
             "solver.fullNewton",

@@ -22,8 +22,10 @@ use super::ContactParams;
 use crate::fem::{ForceContributor, GradientSink};
 use crate::{Mat3, Vec3};
 
-/// Force magnitude f(s) and df/ds of the smoothed penalty law, s = λ/k − g.
-fn law(k: f64, delta: f64, s: f64) -> (f64, f64) {
+/// Force magnitude f(s) and df/ds of the smoothed penalty law, s = λ/k − g: k times
+/// `node_to_surface::contact_law`'s φ and φ′, written out here with its own order of operations
+/// (the paper runs are bit-for-bit this arithmetic); `the_two_copies_of_the_law_agree` checks them.
+pub(crate) fn law(k: f64, delta: f64, s: f64) -> (f64, f64) {
     let h = 0.5 * delta;
     if s <= -h {
         (0.0, 0.0)
@@ -35,7 +37,7 @@ fn law(k: f64, delta: f64, s: f64) -> (f64, f64) {
 }
 
 /// Energy of the law: ∫ f ds from −δ/2.
-fn law_energy(k: f64, delta: f64, s: f64) -> f64 {
+pub(crate) fn law_energy(k: f64, delta: f64, s: f64) -> f64 {
     let h = 0.5 * delta;
     if s <= -h {
         0.0
@@ -237,6 +239,11 @@ impl TeethContact {
         frame: Option<([usize; 2], [Vec3; 2])>,
         params: ContactParams,
     ) -> Self {
+        assert_eq!(
+            areas.len(),
+            slaves.len(),
+            "one tributary area per slave node"
+        );
         let k = areas.iter().map(|a| params.penalty * a.max(1e-8)).collect();
         let n = slaves.len();
         Self {
@@ -468,6 +475,7 @@ impl PairedNodeContact {
         areas: &[f64],
         params: ContactParams,
     ) -> Self {
+        assert_eq!(areas.len(), pairs.len(), "one tributary area per node pair");
         let k = areas.iter().map(|a| params.penalty * a.max(1e-8)).collect();
         let n = pairs.len();
         Self {

@@ -170,3 +170,25 @@ impl std::fmt::Display for ContactError {
 }
 
 impl std::error::Error for ContactError {}
+
+#[cfg(test)]
+mod tests {
+    /// The triangle-surface contacts and the analytic ones use the same smoothed penalty law,
+    /// written twice so that each keeps its order of operations: the two agree to round-off.
+    #[test]
+    fn the_two_copies_of_the_law_agree() {
+        let (k, delta) = (3.7e4, 2e-5);
+        for i in -40..=40 {
+            let s = f64::from(i) * 0.5e-6;
+            let (f, df) = super::analytic::law(k, delta, s);
+            let e = super::analytic::law_energy(k, delta, s);
+            let (ee, ff, dff) = super::node_to_surface::contact_law(s, delta).unwrap_or_default();
+            for (a, b) in [(f, k * ff), (df, k * dff), (e, k * ee)] {
+                assert!(
+                    (a - b).abs() <= 1e-12 * a.abs().max(1e-12),
+                    "s = {s}: {a} vs {b}"
+                );
+            }
+        }
+    }
+}

@@ -37,7 +37,7 @@ fn box_distance(node: &BvhNode, p: &Vec3, drift: f64) -> f64 {
 /// contact, which makes the augmented-Lagrangian fixed point g = 0 exact.
 /// Returns (Φ, φ, φ′) with Φ = ∫φ.
 #[inline]
-fn contact_law(s: f64, delta: f64) -> Option<(f64, f64, f64)> {
+pub(crate) fn contact_law(s: f64, delta: f64) -> Option<(f64, f64, f64)> {
     let h = 0.5 * delta;
     if s <= -h {
         None
@@ -516,6 +516,15 @@ impl ForceContributor for NodeToSurfaceContact {
         (0..self.slaves.len())
             .filter_map(|k| self.evaluate(k, x, drift, false, f64::INFINITY))
             .fold(0.0, |m: f64, (d, _)| m.max(-d.g))
+    }
+
+    /// One entry per slave (0 where it finds no segment), so the per-point increase bound
+    /// compares each slave with itself.
+    fn penetrations(&self, x: &[Vec3]) -> Vec<f64> {
+        self.gaps(x)
+            .into_iter()
+            .map(|g| g.map_or(0.0, |g| (-g).max(0.0)))
+            .collect()
     }
 
     fn name(&self) -> &str {

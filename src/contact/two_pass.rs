@@ -98,6 +98,13 @@ impl ForceContributor for TwoPassContact {
             .max(self.b_on_a.max_penetration(x))
     }
 
+    /// Both passes' points, the first pass's slaves first.
+    fn penetrations(&self, x: &[Vec3]) -> Vec<f64> {
+        let mut p = self.a_on_b.penetrations(x);
+        p.extend(self.b_on_a.penetrations(x));
+        p
+    }
+
     fn name(&self) -> &str {
         &self.name
     }

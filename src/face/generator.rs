@@ -652,7 +652,7 @@ pub fn build_face_part(
     };
     let lower_teeth =
         teeth.lower_incisors((e + a.overbite_mm) * 1e-3, LOWER_INCISAL_RADIUS_MM * 1e-3);
-    let lower_incisor = Vec3::new(0.0, e + a.overbite_mm, -a.overjet_mm) * 1e-3;
+    let (upper_incisor, lower_incisor) = a.incisor_points_m();
     let jaw_frame_nodes = [nodes.len(), nodes.len() + 1];
     nodes.push(lower_incisor);
     nodes.push(lower_incisor + Vec3::new(0.0, 0.0, -0.04));
@@ -709,7 +709,6 @@ pub fn build_face_part(
             + (x[el[6]] - x[el[7]]);
         fibre[e] = along.normalize();
     }
-    let upper_incisor = Vec3::new(0.0, e, 0.0) * 1e-3;
     let mut model = FaceModel {
         mesh,
         face_nodes,

@@ -155,8 +155,13 @@ pub fn run(case: CubeCase, n: usize) -> Result<CubeResult, String> {
 
 /// Runs one case with bulk modulus κ (Pa).
 pub fn run_with_bulk(case: CubeCase, n: usize, bulk_modulus: f64) -> Result<CubeResult, String> {
-    if n % 2 != 0 {
+    if n % 2 != 0 || n == 0 {
         return Err("n must be even so that a node sits at (10, 5, 5) mm".into());
+    }
+    // n × n × n elements: 32 is already 107k unknowns, and a large n would overflow the mesh's
+    // allocation instead of being refused.
+    if n > 32 {
+        return Err(format!("n = {n} is larger than 32"));
     }
     let t0 = Instant::now();
     let mut model = build_with_bulk(case, n, bulk_modulus)?;

@@ -5,7 +5,9 @@
 //!   R(x) = M (x − xₙ − h vₙ)/h² + α M (x − xₙ)/h + β K⁰(x − xₙ)/h + f_int(x) + ∇E(x) − f_ext = 0,
 //! (plus the rigid-body rows M_q(q)(q − qₙ − h q̇ₙ)/h² − Q(q, q̇) + Gᵀ F), with the Jacobian
 //!   A = M (1/h² + α/h) + (1 + β/h) K + ∇²E (+ body terms).
-//! K⁰ is the reduced tissue stiffness at the step's first iterate (so the Jacobian is exact);
+//! K⁰ is the reduced tissue stiffness at the step's first iterate (so the Jacobian is exact, but
+//! for the rigid-body rows' inertia derivative ∂M_q/∂q · (q − qₙ − h q̇ₙ)/h², which is not
+//! symmetric and enters as its symmetric part);
 //! damping acts on the unknowns, not on prescribed motion. The linearly implicit mode takes exactly one Newton step from x = xₙ, which is the classical
 //! (M + hC + h²K) vₙ₊₁ = M vₙ − h (f(xₙ) − f_ext) of the reference toolkit. Full Newton iterates
 //! with a backtracking line search on ‖R‖ until ‖R‖ ≤ tol·‖R₀‖.
@@ -372,7 +374,7 @@ impl Model {
         if r0 <= floor {
             return Ok(0.0);
         }
-        for it in 0..self.settings.max_newton_iterations {
+        for _ in 0..self.settings.max_newton_iterations {
             rn = self.line_searched_iteration(regime, rn, true, report)?;
             if rn <= tol * r0 || rn <= floor {
                 return Ok(rn / r0);
@@ -383,7 +385,6 @@ impl Model {
             if rn <= 1e-3 * r0 && self.last_increment() <= INCREMENT_TOLERANCE {
                 return Ok(rn / r0);
             }
-            let _ = it;
         }
         Err(StepError::NewtonFailed {
             iterations: self.settings.max_newton_iterations,

@@ -1252,7 +1252,6 @@ impl Model {
             Regime::Static => 0.0,
             Regime::Dynamic { h } => h,
         };
-        let kf = 1.0;
         let dynamic = matches!(regime, Regime::Dynamic { .. });
         let mut out = ElementOutput::default();
         let mut energy = 0.0;
@@ -1306,7 +1305,7 @@ impl Model {
                             let s = slots[k];
                             k += 1;
                             if s != NONE {
-                                target[s as usize] += kf * out.tangent[p * 24 + qq];
+                                target[s as usize] += out.tangent[p * 24 + qq];
                             }
                         }
                     }
@@ -1316,7 +1315,7 @@ impl Model {
                             let mut h = Mat3::zeros();
                             for i in 0..3 {
                                 for j in 0..3 {
-                                    h[(i, j)] = kf * out.tangent[(3 * a + i) * 24 + 3 * b + j];
+                                    h[(i, j)] = out.tangent[(3 * a + i) * 24 + 3 * b + j];
                                 }
                             }
                             self.map.scatter_block(target, el[a], el[b], &h);
@@ -1455,11 +1454,39 @@ impl Model {
                 }
             }
             if want_matrix {
+                // The inertia residual M(q)·acc depends on q through M as well: its derivative
+                // T_ab = Σ_c ∂M_ac/∂q_b · acc_c, by central differences of `mass_matrix` (n is
+                // tiny), as `jaw::integrator` takes it. T is not symmetric; the symmetric solver
+                // gets its symmetric part.
+                let mut t = [0.0; MAX_BODY_DOFS * MAX_BODY_DOFS];
+                if dynamic {
+                    let mut acc = [0.0; MAX_BODY_DOFS];
+                    for c in 0..n {
+                        acc[c] = (q[c] - self.q_n[qo + c] - self.qd_n[qo + c] * h) * inv_h * inv_h;
+                    }
+                    let mut qp = [0.0; MAX_BODY_DOFS];
+                    let mut mp = [0.0; MAX_BODY_DOFS * MAX_BODY_DOFS];
+                    let mut mq = [0.0; MAX_BODY_DOFS * MAX_BODY_DOFS];
+                    for bb in 0..n {
+                        let eps = 1e-7 * (1.0 + q[bb].abs());
+                        qp[..n].copy_from_slice(q);
+                        qp[bb] += eps;
+                        self.bodies[b].mass_matrix(&qp[..n], &mut mp[..n * n]);
+                        qp[bb] -= 2.0 * eps;
+                        self.bodies[b].mass_matrix(&qp[..n], &mut mq[..n * n]);
+                        for a in 0..n {
+                            t[a * n + bb] = (0..n)
+                                .map(|c| (mp[a * n + c] - mq[a * n + c]) / (2.0 * eps) * acc[c])
+                                .sum::<f64>();
+                        }
+                    }
+                }
                 for a in 0..n {
                     for bb in 0..=a {
                         let mut v = -dq[a * n + bb];
                         if dynamic {
-                            v += mm[a * n + bb] * inv_h * inv_h - dqd[a * n + bb] * inv_h;
+                            v += mm[a * n + bb] * inv_h * inv_h - dqd[a * n + bb] * inv_h
+                                + 0.5 * (t[a * n + bb] + t[bb * n + a]);
                         }
                         let s = self.map.slot(s0 + a, s0 + bb);
                         self.values[s as usize] += v;

@@ -167,12 +167,7 @@ impl Mandible {
     /// the segment L₀C₀ at `com_fraction`.
     pub fn new(anatomy: &AnatomyParams, params: JawParams) -> Self {
         let mm = 1e-3;
-        let upper_incisor = Vec3::new(0.0, anatomy.upper_incisor_edge_mm * mm, 0.0);
-        let lower_incisor_rest = Vec3::new(
-            0.0,
-            (anatomy.upper_incisor_edge_mm + anatomy.overbite_mm) * mm,
-            -anatomy.overjet_mm * mm,
-        );
+        let (upper_incisor, lower_incisor_rest) = anatomy.incisor_points_m();
         let condyle_rest = lower_incisor_rest
             + Vec3::new(0.0, params.condyle_above_mm, -params.condyle_behind_mm) * mm;
         let com_rest =

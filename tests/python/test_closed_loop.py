@@ -45,16 +45,16 @@ def test_an_integral_controller_on_the_rounding_synergy_tracks_the_opening_area(
     assert all(0.0 <= u <= 1.0 for u in r.u)
 
 
-def _closure_at_10_mm(fmu_file, params: dict):
+def _closure(fmu_file, params: dict, jaw_mm: float = 10.0):
     """Every OO set driven to close the lips (target area 0, the command rate-limited to 2.5 /s)
-    with the jaw held 10 mm open by the openers; level 0. The area over the last 0.4 s."""
+    with the jaw held `jaw_mm` open by the openers; level 0. The area over the last 0.4 s."""
     loop = _example()
-    r = loop.run(fmu_file, [(1.2, 0.0)], level=0, comm=0.01, ki=1.0, lips=loop.ALL_OO, jaw_mm=10.0,
+    r = loop.run(fmu_file, [(1.2, 0.0)], level=0, comm=0.01, ki=1.0, lips=loop.ALL_OO, jaw_mm=jaw_mm,
                  kj=0.15, params=params, rate=2.5)
     assert r.status == "ok", r.status
     last = slice(round(0.8 / 0.01), None)
     assert min(r.u[last]) > 0.9  # measured 0.98-1.0
-    assert abs(r.y[loop.JAW][-1] - 10.0) < 0.2
+    assert abs(r.y[loop.JAW][-1] - jaw_mm) < 0.2
     return r.y[loop.AREA][last]
 
 
@@ -67,11 +67,15 @@ def test_a_sustained_closure_holds_the_lips_closed_without_chatter(fmu_file):
     (full Newton holds them closed, A ≤ 0.02 mm²); the default bound became 0.2 mm. Session 12
     found the mechanism (the multiplier pass after a step that ran through the contact, see
     `solver.contactIterations`) and the contact iteration, default 1, that holds the lips closed
-    at either bound."""
-    assert max(_closure_at_10_mm(fmu_file, {})) < 0.1
+    at either bound. Session 13 made the jaw rows' tangent exact (the mass-derivative term), after
+    which the pass alone no longer chatters at 10 mm (A ≤ 0.03 mm²) but still does at 0, 5 and
+    8 mm (A up to 4.5, 4.3, 9.3 mm²), so the check without the iteration runs at 8 mm, where the
+    other three settings hold the lips closed too (A ≤ 0.05 mm²)."""
     aug = {"solver.contactAugmentations": 1}
-    assert max(_closure_at_10_mm(fmu_file, aug)) < 0.1
     old_bound = {**aug, "solver.maxStepError": 0.5}
-    assert max(_closure_at_10_mm(fmu_file, old_bound)) < 0.1
-    chatter = _closure_at_10_mm(fmu_file, {**old_bound, "solver.contactIterations": 0})
+    for jaw_mm in (10.0, 8.0):
+        assert max(_closure(fmu_file, {}, jaw_mm)) < 0.1, jaw_mm
+        assert max(_closure(fmu_file, aug, jaw_mm)) < 0.1, jaw_mm
+        assert max(_closure(fmu_file, old_bound, jaw_mm)) < 0.1, jaw_mm
+    chatter = _closure(fmu_file, {**old_bound, "solver.contactIterations": 0}, 8.0)
     assert max(chatter) > 2.0, "the scenario no longer chatters without the contact iteration"
