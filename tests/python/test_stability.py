@@ -7,6 +7,7 @@ instance can go on with smaller steps. Outputs are finite and physically bounded
 
 from __future__ import annotations
 
+import ctypes
 import math
 
 import pytest
@@ -132,6 +133,20 @@ def test_discard_reports_last_successful_time(fmu, level):
                               "find another one that does"
         assert any(r.status == DISCARD and "discarded" in r.message for r in inst.logs()), \
             inst.log_text()
+
+
+def test_after_a_discard_the_fmu_is_not_terminated_and_terminates_cleanly(fmu, level):
+    """In step failed (a discard, not rolled back by the importer) fmi2Terminated is fmi2False (a
+    smaller step may go on from the last good point), and fmi2Terminate is allowed and OK."""
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: level, **PROVOCATION})
+        assert inst.do_step(0.0, H) == OK
+        _set_all(inst, lx.all_oo_inputs(), 1.0)
+        assert inst.do_step(H, lx.DURATION - H) == DISCARD, inst.log_text()
+        out = ctypes.c_int(0x7F7F7F7F)
+        assert inst.call("fmi2GetBooleanStatus", TERMINATED, ctypes.byref(out)) == OK
+        assert out.value == 0, out.value
+        assert inst.call("fmi2Terminate") == OK, inst.log_text()
 
 
 # ---------------------------------------------------------------------------------------------
