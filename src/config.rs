@@ -133,7 +133,10 @@ pub struct SolverSettings {
     /// λ_e ← p_e in every element (an Uzawa update) and is solved again (linearly implicit: from
     /// the step's start; full Newton: from the converged positions), up to this many times; the
     /// multipliers persist from step to step (and in saved states), so the constraint is carried
-    /// rather than rebuilt. Default 0: the soft penalty form κ/2 (J − 1)² alone.
+    /// rather than rebuilt. The passes run in whole steps only, not in the halved sub-steps of a
+    /// rejected step: there a re-solve would enforce the constraint within microseconds, a
+    /// velocity spike the local error bound refuses at every depth (session 13). Default 0: the
+    /// soft penalty form κ/2 (J − 1)² alone.
     pub volume_augmentations: usize,
     /// Target of the augmented-Lagrangian passes: largest element volume change |Θ − 1|
     /// (default 1e-3). A step still above it after `volume_augmentations` passes is accepted

@@ -341,3 +341,39 @@ fn one_contact_augmentation_lets_the_coarse_level_take_20_ms_steps() {
         }
     }
 }
+
+/// Full Newton with the augmented-Lagrangian volume passes under stepped inputs: U3L2 at the
+/// coarse level with its OO raised by 0.05 every 10 ms (impacts that the bounds halve). When the
+/// passes also ran in halved sub-steps, each re-solve enforced the constraint within tens of
+/// microseconds, and the velocity spike failed the local error bound at every depth (one pass:
+/// refused at the eighth step, 0.83 mm; two: the ninth). In whole steps only, the run completes
+/// and the passes still hold the volume change below the penalty's (measured: |J − 1| 0.0024
+/// with one pass against 0.0099 without, at 100 ms).
+#[test]
+fn volume_passes_run_in_whole_steps_and_carry_stepped_inputs() {
+    use lipjaw::config::IntegrationMode;
+    use lipjaw::simulation::Simulation;
+    let run = |passes: usize| {
+        let mut cfg = SimulationConfig {
+            level: MeshLevel::Coarse,
+            ..Default::default()
+        };
+        cfg.solver.mode = IntegrationMode::FullNewton;
+        cfg.solver.volume_augmentations = passes;
+        let mut sim = Simulation::new(cfg).unwrap();
+        let mut last = None;
+        for k in 0..10 {
+            for s in lipjaw::scene::upper_lower_all_layers(3, 2) {
+                sim.set_oo_activation(s, 0.05 * k as f64);
+            }
+            last = Some(
+                sim.advance(0.01)
+                    .unwrap_or_else(|e| panic!("{passes} passes, step {k}: {e}")),
+            );
+        }
+        last.unwrap().max_volume_change
+    };
+    let (penalty, one_pass) = (run(0), run(1));
+    eprintln!("|J - 1| at 100 ms: penalty {penalty:.4}, one pass {one_pass:.4}");
+    assert!(one_pass < 0.5 * penalty, "{one_pass} against {penalty}");
+}

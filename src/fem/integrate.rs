@@ -148,7 +148,16 @@ impl Model {
     ) -> Result<(), StepError> {
         let theta1 = theta0 + h * inv_total;
         let saved = self.snapshot();
-        match self.attempt(h, theta1.min(1.0), report) {
+        // The volume multipliers are updated in whole steps only: a pass re-solves the step with
+        // the constraint enforced, and in a halved sub-step (an event the bounds had to cut) that
+        // correction lands within microseconds, a velocity spike the error bound then refuses
+        // at every depth (U3L2 stepped by 0.05 every 10 ms under full Newton, session 13).
+        let volume_passes = if depth == 0 {
+            self.settings.volume_augmentations
+        } else {
+            0
+        };
+        match self.attempt(h, theta1.min(1.0), volume_passes, report) {
             Ok(()) => {
                 report.steps += 1;
                 Ok(())
@@ -201,7 +210,13 @@ impl Model {
     }
 
     /// One backward-Euler attempt from (xₙ, vₙ, qₙ, q̇ₙ); accepts it on success.
-    fn attempt(&mut self, h: f64, theta: f64, report: &mut StepReport) -> Result<(), StepError> {
+    fn attempt(
+        &mut self,
+        h: f64,
+        theta: f64,
+        volume_passes: usize,
+        report: &mut StepReport,
+    ) -> Result<(), StepError> {
         self.last_inversion_check = None;
         self.restart_attempt(theta);
         let regime = Regime::Dynamic { h };
@@ -261,7 +276,7 @@ impl Model {
                         Ok(()) => {
                             // Augmented-Lagrangian volume constraint: update the element
                             // pressures at the trial positions and solve the step again.
-                            if volume_pass < self.settings.volume_augmentations
+                            if volume_pass < volume_passes
                                 && max_dv > self.settings.volume_tolerance
                             {
                                 volume_pass += 1;
@@ -293,7 +308,7 @@ impl Model {
                 report.relative_residual = self.newton(regime, report, true)?;
                 // Augmented-Lagrangian volume constraint: update the element pressures at the
                 // converged positions and iterate again from there.
-                for _ in 0..self.settings.volume_augmentations {
+                for _ in 0..volume_passes {
                     let (_, max_dv) = self.check_inversion()?;
                     if max_dv <= self.settings.volume_tolerance {
                         break;
