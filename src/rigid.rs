@@ -39,6 +39,34 @@ pub trait RigidBodyDofs: Send {
     fn set_inputs(&mut self, _inputs: &[f64]) {}
 }
 
+/// Most generalised coordinates a body may have (the engine's limit, `fem::MAX_BODY_DOFS`).
+pub const MAX_DOFS: usize = 8;
+
+/// The inertia term's configuration derivative T = ∂M/∂q · v, T_ab = Σ_c ∂M_ac/∂q_b · v_c (n×n
+/// row-major into `out`), by central differences of [`RigidBodyDofs::mass_matrix`] (n is tiny).
+/// A backward-Euler tangent needs it with v the step's acceleration (or velocity change); it is
+/// not symmetric. No allocation: `n` ≤ [`MAX_DOFS`].
+pub fn mass_derivative_product(body: &dyn RigidBodyDofs, q: &[f64], v: &[f64], out: &mut [f64]) {
+    let n = q.len();
+    assert!(n <= MAX_DOFS && v.len() == n && out.len() >= n * n);
+    let mut qp = [0.0; MAX_DOFS];
+    let mut mp = [0.0; MAX_DOFS * MAX_DOFS];
+    let mut mq = [0.0; MAX_DOFS * MAX_DOFS];
+    for b in 0..n {
+        let eps = 1e-7 * (1.0 + q[b].abs());
+        qp[..n].copy_from_slice(q);
+        qp[b] += eps;
+        body.mass_matrix(&qp[..n], &mut mp[..n * n]);
+        qp[b] -= 2.0 * eps;
+        body.mass_matrix(&qp[..n], &mut mq[..n * n]);
+        for a in 0..n {
+            out[a * n + b] = (0..n)
+                .map(|c| (mp[a * n + c] - mq[a * n + c]) / (2.0 * eps) * v[c])
+                .sum::<f64>();
+        }
+    }
+}
+
 /// A body whose own inertia and applied forces are scaled by `scale` (kinematics unchanged).
 ///
 /// The half model (a symmetry plane at x = 0) keeps the x ≥ 0 half of the face, which carries

@@ -31,7 +31,7 @@ use std::time::Instant;
 /// Sentinel for "no unknown / no slot".
 pub(crate) const NONE: u32 = u32::MAX;
 /// Largest number of generalised coordinates of one rigid body.
-pub const MAX_BODY_DOFS: usize = 8;
+pub const MAX_BODY_DOFS: usize = crate::rigid::MAX_DOFS;
 
 /// How one node is held.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -1455,31 +1455,20 @@ impl Model {
             }
             if want_matrix {
                 // The inertia residual M(q)·acc depends on q through M as well: its derivative
-                // T_ab = Σ_c ∂M_ac/∂q_b · acc_c, by central differences of `mass_matrix` (n is
-                // tiny), as `jaw::integrator` takes it. T is not symmetric; the symmetric solver
-                // gets its symmetric part.
+                // T = ∂M/∂q · acc is not symmetric, and the symmetric solver gets its symmetric
+                // part.
                 let mut t = [0.0; MAX_BODY_DOFS * MAX_BODY_DOFS];
                 if dynamic {
                     let mut acc = [0.0; MAX_BODY_DOFS];
                     for c in 0..n {
                         acc[c] = (q[c] - self.q_n[qo + c] - self.qd_n[qo + c] * h) * inv_h * inv_h;
                     }
-                    let mut qp = [0.0; MAX_BODY_DOFS];
-                    let mut mp = [0.0; MAX_BODY_DOFS * MAX_BODY_DOFS];
-                    let mut mq = [0.0; MAX_BODY_DOFS * MAX_BODY_DOFS];
-                    for bb in 0..n {
-                        let eps = 1e-7 * (1.0 + q[bb].abs());
-                        qp[..n].copy_from_slice(q);
-                        qp[bb] += eps;
-                        self.bodies[b].mass_matrix(&qp[..n], &mut mp[..n * n]);
-                        qp[bb] -= 2.0 * eps;
-                        self.bodies[b].mass_matrix(&qp[..n], &mut mq[..n * n]);
-                        for a in 0..n {
-                            t[a * n + bb] = (0..n)
-                                .map(|c| (mp[a * n + c] - mq[a * n + c]) / (2.0 * eps) * acc[c])
-                                .sum::<f64>();
-                        }
-                    }
+                    crate::rigid::mass_derivative_product(
+                        self.bodies[b].as_ref(),
+                        q,
+                        &acc[..n],
+                        &mut t,
+                    );
                 }
                 for a in 0..n {
                     for bb in 0..=a {

@@ -158,19 +158,12 @@ impl BackwardEuler {
                     jac[(a, b)] = m[a * n + b] / h - h * kq[a * n + b] - kv[a * n + b];
                 }
             }
-            // (∂M/∂q_b) · (v₁ − v₀) by central differences.
-            for b in 0..n {
-                let eps = 1e-7 * (1.0 + q1[b].abs());
-                let (mut qp, mut qm) = (q1.clone(), q1.clone());
-                qp[b] += eps;
-                qm[b] -= eps;
-                let (mut mp, mut mm) = (vec![0.0; n * n], vec![0.0; n * n]);
-                body.mass_matrix(qp.as_slice(), &mut mp);
-                body.mass_matrix(qm.as_slice(), &mut mm);
-                for a in 0..n {
-                    jac[(a, b)] += (0..n)
-                        .map(|c| (mp[a * n + c] - mm[a * n + c]) / (2.0 * eps) * dv[c])
-                        .sum::<f64>();
+            // (∂M/∂q_b) · (v₁ − v₀).
+            let mut t = vec![0.0; n * n];
+            crate::rigid::mass_derivative_product(body, q1.as_slice(), &dv, &mut t);
+            for a in 0..n {
+                for b in 0..n {
+                    jac[(a, b)] += t[a * n + b];
                 }
             }
         }
