@@ -323,7 +323,8 @@ impl Default for AnatomyParams {
 /// A parameter outside its admissible range.
 #[derive(Debug, Clone, PartialEq)]
 pub struct AnatomyError {
-    /// The offending parameter's name (as in the FMU: `anatomy.<name>`).
+    /// The offending parameter's name (as in the FMU: `anatomy.<name>`); empty when no single
+    /// parameter is to blame (the combination builds a broken mesh).
     pub parameter: &'static str,
     /// Its value.
     pub value: f64,
@@ -333,6 +334,10 @@ pub struct AnatomyError {
 
 impl fmt::Display for AnatomyError {
     fn fmt(&self, f: &mut fmt::Formatter<'_>) -> fmt::Result {
+        if self.parameter.is_empty() {
+            // No single parameter: the combination (e.g. the mesh it builds) is refused.
+            return write!(f, "the anatomy is invalid: expected {}", self.expected);
+        }
         write!(
             f,
             "anatomy parameter {} = {} is invalid: expected {}",
@@ -395,7 +400,35 @@ pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[
 /// [`ANATOMY_RANGES`], whose entries are lengths in mm).
 pub const OO_LOOP_EXPONENT_RANGE: (f64, f64) = (1.5, 10.0);
 
+/// Height over which the deep surface steps back from the upper to the lower incisors, and over
+/// which the upper labial face's recession reaches its full slope above the incisal edge (mm).
+pub const TEETH_TRANSITION_MM: f64 = 3.0;
+
+/// The C¹ ramp that starts a recession at x = 0 with zero slope and reaches slope 1 over
+/// [`TEETH_TRANSITION_MM`] t: 0 for x ≤ 0, x²/(2t) up to t, x − t/2 beyond (mm).
+pub fn transition_ramp(x: f64) -> f64 {
+    let t = TEETH_TRANSITION_MM;
+    if x <= 0.0 {
+        0.0
+    } else if x < t {
+        x * x / (2.0 * t)
+    } else {
+        x - 0.5 * t
+    }
+}
+
 impl AnatomyParams {
+    /// The C¹ ramp of the upper face's recession above the incisal edge at height `v` (mm),
+    /// normalised to 1 at the nose base (v = `upper_lip_height_mm`): zero slope at the edge,
+    /// full slope from one [`TEETH_TRANSITION_MM`] above it, and that slope on beyond the nose
+    /// base. The deep surface recedes by `upper_alveolar_setback_mm` times it, the skin by
+    /// `upper_lip_setback_mm` times it; the teeth's `TeethProfile::upper_recession` is the same
+    /// ramp in m.
+    pub fn upper_recession_ramp(&self, v: f64) -> f64 {
+        let e = self.upper_incisor_edge_mm;
+        transition_ramp(v - e) / (self.upper_lip_height_mm - e - 0.5 * TEETH_TRANSITION_MM)
+    }
+
     /// The upper and lower mid-incisor points at rest (occlusion), in m: the upper incisal edge
     /// on the midline at the lip opening's depth, and the lower incisor tip above it by the
     /// overbite and behind it by the overjet. The face generator's jaw frame, the mandible's
@@ -540,6 +573,46 @@ impl AnatomyParams {
                 parameter: "restOpeningWidth",
                 value: self.rest_opening_width_mm,
                 expected: format!("at most the mouth width = {} mm", self.mouth_width_mm),
+            });
+        }
+        // The upper face's recession keeps its slope above the nose base out to the upper rim.
+        // Its highest grid point lies at most faceTop + ooRingBow + restLipGap/2 above the
+        // opening (on the midline, where the bow and the rest lens are largest). A steep
+        // alveolar setback on a short upper lip under a tall patch would carry the deep surface
+        // there behind the arch axis, where the columns cross and the elements invert; within
+        // half the arch radius the rim's elements keep at least half their width.
+        let s = self.upper_alveolar_setback_mm;
+        let v_top = self.face_top_mm + self.oo_ring_bow_mm + 0.5 * self.rest_lip_gap_mm;
+        let ramp = self.upper_recession_ramp(v_top);
+        if s * ramp > 0.5 * self.arch_radius_mm {
+            return Err(AnatomyError {
+                parameter: "upperAlveolarSetback",
+                value: s,
+                expected: format!(
+                    "at most {:.2} mm with this faceTop, ooRingBow, restLipGap, upperLipHeight, \
+                     upperIncisorEdge and archRadius: the deep surface would recede {:.1} mm at \
+                     the upper rim, more than half the arch radius",
+                    0.5 * self.arch_radius_mm / ramp,
+                    s * ramp
+                ),
+            });
+        }
+        // Over the overbite the upper incisors' labial face stays in front of the lower ones':
+        // receded by more than the overjet there, it would lie behind them, and the lip resting
+        // on it would start inside the lower incisors. Half the overjet keeps them apart.
+        let tip = self.upper_incisor_edge_mm + self.overbite_mm;
+        let ramp = self.upper_recession_ramp(tip);
+        if s * ramp > 0.5 * self.overjet_mm {
+            return Err(AnatomyError {
+                parameter: "upperAlveolarSetback",
+                value: s,
+                expected: format!(
+                    "at most {:.2} mm with this overjet, overbite, upperIncisorEdge and \
+                     upperLipHeight: the upper incisors' face would recede {:.2} mm at the lower \
+                     incisal edge, more than half the overjet",
+                    0.5 * self.overjet_mm / ramp,
+                    s * ramp
+                ),
             });
         }
         // The deep attachments' edges need no check against the patch: an edge at or beyond the

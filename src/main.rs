@@ -1,6 +1,7 @@
 //! The `lipjaw` command line: reproduce the paper's experiments, run one case, report meshes,
 //! run the benchmark cube.
 
+use lipjaw::anatomy::AnatomyParams;
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::paper::{METRICS, reference_values};
 use lipjaw::runner::{COMMUNICATION_STEP, CaseResult, run_case};
@@ -16,11 +17,13 @@ const USAGE: &str = "usage:
                    [--reuse-tolerance X] [--contact-iterations N] [--contact-augmentations N] [--volume-augmentations N]
                    [--volume-tolerance X] [--max-substep-depth N]
                    [--anatomy name=value]...
-  lipjaw run --experiment N --case NAME [--level L] [--vtu DIR]
-  lipjaw calibrate-jaw [--level L]
-  lipjaw outline --experiment N --case NAME [--level L]
+  lipjaw run --experiment N --case NAME [--level L] [--vtu DIR] [reproduce's solver flags]
+             [--anatomy name=value]...
+  lipjaw calibrate-jaw [--level L] [reproduce's solver flags] [--anatomy name=value]...
+  lipjaw outline --experiment N --case NAME [--level L] [reproduce's solver flags]
+                 [--anatomy name=value]...
   lipjaw ring-mechanics --experiment N --case NAME [--level L] [--anatomy name=value]...
-  lipjaw mesh [--level L]
+  lipjaw mesh [--level L] [--anatomy name=value]...
   lipjaw bench-cube --case P|M --n 4|8 [--json]";
 
 fn flag<'a>(args: &'a [String], name: &str) -> Option<&'a str> {
@@ -153,7 +156,20 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     sol.volume_tolerance = parsed(args, "--volume-tolerance")?.unwrap_or(sol.volume_tolerance);
     sol.tolerance = parsed(args, "--tolerance")?.unwrap_or(sol.tolerance);
     sol.max_substep_depth = parsed(args, "--max-substep-depth")?.unwrap_or(sol.max_substep_depth);
-    // --anatomy name=value (names as in the FMU, e.g. restLipGap=3), repeatable.
+    anatomy_flags(args, &mut cfg.anatomy)?;
+    if args.iter().any(|a| a == "--force-length") {
+        cfg.materials.muscle.force_length = true;
+    }
+    if args.iter().any(|a| a == "--passive-unscaled") {
+        cfg.materials.muscle.scale_passive_by_sigma_max = false;
+    }
+    let tissue = &mut cfg.materials.tissue;
+    tissue.bulk_modulus = parsed(args, "--bulk-modulus")?.unwrap_or(tissue.bulk_modulus);
+    Ok(())
+}
+
+/// `--anatomy name=value` (names as in the FMU, e.g. restLipGap=3), repeatable.
+fn anatomy_flags(args: &[String], anatomy: &mut AnatomyParams) -> Result<(), String> {
     for (i, a) in args.iter().enumerate() {
         if a != "--anatomy" {
             continue;
@@ -163,16 +179,8 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
             .split_once('=')
             .ok_or_else(|| format!("--anatomy {kv}: expected name=value"))?;
         let v: f64 = v.parse().map_err(|e| format!("--anatomy {kv}: {e}"))?;
-        set_anatomy(&mut cfg.anatomy, k, v)?;
+        set_anatomy(anatomy, k, v)?;
     }
-    if args.iter().any(|a| a == "--force-length") {
-        cfg.materials.muscle.force_length = true;
-    }
-    if args.iter().any(|a| a == "--passive-unscaled") {
-        cfg.materials.muscle.scale_passive_by_sigma_max = false;
-    }
-    let tissue = &mut cfg.materials.tissue;
-    tissue.bulk_modulus = parsed(args, "--bulk-modulus")?.unwrap_or(tissue.bulk_modulus);
     Ok(())
 }
 
@@ -187,7 +195,7 @@ fn comm_step_of(args: &[String]) -> Result<f64, String> {
     }
 }
 
-fn set_anatomy(a: &mut lipjaw::anatomy::AnatomyParams, name: &str, v: f64) -> Result<(), String> {
+fn set_anatomy(a: &mut AnatomyParams, name: &str, v: f64) -> Result<(), String> {
     *a.field_mut(name)
         .ok_or_else(|| format!("unknown anatomy parameter {name:?}"))? = v;
     Ok(())
@@ -538,9 +546,11 @@ fn mesh(args: &[String]) -> Result<(), String> {
         Some(_) => vec![level_of(args)?],
         None => MeshLevel::ALL.to_vec(),
     };
+    let mut anatomy = AnatomyParams::default();
+    anatomy_flags(args, &mut anatomy)?;
     println!("level | elements | nodes | min scaled Jacobian | median edge (mm)");
     for l in levels {
-        let f = lipjaw::face::build_face(&Default::default(), l).map_err(|e| e.to_string())?;
+        let f = lipjaw::face::build_face(&anatomy, l).map_err(|e| e.to_string())?;
         let r = f.report;
         println!(
             "{l:?} | {} | {} | {:.3} | {:.2}",

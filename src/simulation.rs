@@ -388,8 +388,13 @@ pub fn lip_metrics(face: &FaceModel, symmetric: bool, half: bool) -> LipMetricsC
 fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
     validate(cfg)?;
     let half = cfg.half_model;
-    let face = build_face_part(&cfg.anatomy, cfg.level, half)
-        .map_err(|e| config_error(&format!("anatomy.{}", e.parameter), e.to_string()))?;
+    let face = build_face_part(&cfg.anatomy, cfg.level, half).map_err(|e| {
+        let name = match e.parameter {
+            "" => "anatomy".to_string(),
+            p => format!("anatomy.{p}"),
+        };
+        config_error(&name, e.to_string())
+    })?;
     let scene = cfg.scene;
     let mat = &cfg.materials;
     let rest = face.mesh.nodes.clone();

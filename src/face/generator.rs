@@ -23,7 +23,7 @@
 use super::fibres::fibre_directions;
 use super::quality::MeshReport;
 use crate::Vec3;
-use crate::anatomy::{AnatomyError, AnatomyParams};
+use crate::anatomy::{AnatomyError, AnatomyParams, TEETH_TRANSITION_MM, transition_ramp};
 use crate::config::MeshLevel;
 use crate::contact::TeethProfile;
 use crate::mesh::HexMesh;
@@ -145,8 +145,10 @@ pub struct FaceModel {
     pub anatomy: AnatomyParams,
 }
 
-/// Height over which the deep surface steps back from the upper to the lower incisors (mm).
-const TEETH_TRANSITION_MM: f64 = 3.0;
+/// The lowest scaled Jacobian a built element may have: below it an element corner's three
+/// edges lie within about 1° of a plane, and the anatomy is refused. The defaults stay above
+/// 0.2 at every level (`every_level_is_valid_and_reported`).
+pub const MIN_SCALED_JACOBIAN: f64 = 0.02;
 
 /// Radius of the lower incisors' rounded incisal edge, half the crown's labio-lingual thickness
 /// near the edge (mm): a lower central incisor is about 6 mm thick at the cervix and tapers to
@@ -234,37 +236,11 @@ impl Geometry {
         let e = self.a.upper_incisor_edge_mm;
         -self.a.overjet_mm * (1.0 - smoothstep(v, e - TEETH_TRANSITION_MM, e))
     }
-    /// The C¹ ramp of the upper face's recession above the incisal edge, normalised to 1 at the
-    /// nose base (v = `upper_lip_height_mm`): zero slope at the edge, full slope from one
-    /// transition height above it (the same ramp as the teeth's
-    /// [`TeethProfile::upper_recession`]).
-    fn recession_ramp(&self, v: f64) -> f64 {
-        let a = &self.a;
-        let t = TEETH_TRANSITION_MM;
-        let x = v - a.upper_incisor_edge_mm;
-        let r = if x <= 0.0 {
-            0.0
-        } else if x < t {
-            x * x / (2.0 * t)
-        } else {
-            x - 0.5 * t
-        };
-        r / (a.upper_lip_height_mm - a.upper_incisor_edge_mm - 0.5 * t)
-    }
     /// The lower lip's skin recession ramp, normalised to 1 at the chin groove (v =
     /// −`lower_lip_height_mm`): zero slope at the slit, full slope from one transition height
     /// below it.
     fn lower_ramp(&self, v: f64) -> f64 {
-        let t = TEETH_TRANSITION_MM;
-        let x = -v;
-        let r = if x <= 0.0 {
-            0.0
-        } else if x < t {
-            x * x / (2.0 * t)
-        } else {
-            x - 0.5 * t
-        };
-        r / (self.a.lower_lip_height_mm - 0.5 * t)
+        transition_ramp(-v) / (self.a.lower_lip_height_mm - 0.5 * TEETH_TRANSITION_MM)
     }
     /// Backward slope of the upper labial face (setback per unit height), from
     /// `upper_alveolar_setback_mm` at the nose base.
@@ -332,7 +308,7 @@ impl Geometry {
         {
             (deep, skin)
         } else {
-            let r = self.recession_ramp(v);
+            let r = self.a.upper_recession_ramp(v);
             let deep = deep - a.upper_alveolar_setback_mm * r;
             let skin =
                 skin - a.upper_lip_setback_mm * r - a.lower_lip_setback_mm * self.lower_ramp(v);
@@ -357,6 +333,16 @@ pub fn build_face_part(
     half: bool,
 ) -> Result<FaceModel, AnatomyError> {
     anatomy.validate()?;
+    build_validated(anatomy, level, half)
+}
+
+/// [`build_face_part`] after the anatomy's own checks: refuses only a mesh below the quality
+/// floor [`MIN_SCALED_JACOBIAN`].
+fn build_validated(
+    anatomy: &AnatomyParams,
+    level: MeshLevel,
+    half: bool,
+) -> Result<FaceModel, AnatomyError> {
     let a = *anatomy;
     let spec = LevelSpec::of(level);
     let geo = Geometry { a };
@@ -689,6 +675,28 @@ pub fn build_face_part(
         ..Default::default()
     };
     let report = MeshReport::of(&mesh, face_nodes);
+    // The anatomy's checks name the parameter behind each known way to break the mesh; this
+    // floor catches any combination they miss, so that no inverted or degenerate element is
+    // ever handed to the solver.
+    if report.min_scaled_jacobian < MIN_SCALED_JACOBIAN {
+        let e = report.worst_element;
+        let (u, v, _) = element_param[e];
+        return Err(AnatomyError {
+            parameter: "",
+            value: report.min_scaled_jacobian,
+            expected: format!(
+                "a mesh without inverted or degenerate elements at {level:?}: element {e} ({} \
+                 layer, {:.1} mm along the arch from the midline, {:.1} mm {} the lip line) has a \
+                 scaled Jacobian of {:.3}, below {MIN_SCALED_JACOBIAN}; change the parameters \
+                 that shape that region",
+                format!("{:?}", element_layer[e]).to_lowercase(),
+                u.abs(),
+                v.abs(),
+                if v >= 0.0 { "above" } else { "below" },
+                report.min_scaled_jacobian
+            ),
+        });
+    }
     let mut fibre = fibre_directions(&a, &element_oo, &element_param, |u, v, w| {
         geo.mapped(u, v, v, w)
     });
@@ -782,6 +790,43 @@ impl FaceModel {
 mod tests {
     use super::*;
     use crate::scene::OoSet;
+
+    #[test]
+    fn the_quality_floor_refuses_a_tangled_mesh_naming_its_region() {
+        // An anatomy that the parameter check refuses (the upper face recedes behind the arch
+        // axis at the top rim), built past that check: its mesh has inverted corners.
+        let a = AnatomyParams {
+            arch_radius_mm: 35.0,
+            face_half_width_mm: 54.0,
+            oo_ring_width_mm: 2.5,
+            face_top_mm: 40.0,
+            upper_lip_height_mm: 12.0,
+            upper_incisor_edge_mm: 2.0,
+            upper_alveolar_setback_mm: 8.0,
+            ..Default::default()
+        };
+        assert_eq!(a.validate().unwrap_err().parameter, "upperAlveolarSetback");
+        for half in [false, true] {
+            let e = build_validated(&a, MeshLevel::Coarse, half).unwrap_err();
+            assert_eq!(e.parameter, "");
+            assert!(e.value < 0.0, "{e}");
+            assert!(e.to_string().starts_with("the anatomy is invalid"), "{e}");
+            assert!(e.to_string().contains("above the lip line"), "{e}");
+        }
+        // Just inside the check, the same anatomy builds above the floor.
+        let ok = AnatomyParams {
+            upper_alveolar_setback_mm: 3.6,
+            ..a
+        };
+        ok.validate().unwrap();
+        assert!(
+            build_face(&ok, MeshLevel::Coarse)
+                .unwrap()
+                .report
+                .min_scaled_jacobian
+                > 0.2
+        );
+    }
 
     #[test]
     fn every_level_is_valid_and_reported() {

@@ -7,5 +7,7 @@ mod generator;
 mod quality;
 
 pub use fibres::{canonical_oo_loop, fibre_directions};
-pub use generator::{FaceModel, LevelSpec, NodeRole, Surface, build_face, build_face_part};
+pub use generator::{
+    FaceModel, LevelSpec, MIN_SCALED_JACOBIAN, NodeRole, Surface, build_face, build_face_part,
+};
 pub use quality::{MeshReport, scaled_jacobian};

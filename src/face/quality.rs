@@ -42,6 +42,8 @@ pub struct MeshReport {
     pub nodes: usize,
     /// Minimum scaled Jacobian over all elements.
     pub min_scaled_jacobian: f64,
+    /// The element with that minimum.
+    pub worst_element: usize,
     /// Median edge length (mm).
     pub median_edge_mm: f64,
 }
@@ -50,6 +52,7 @@ impl MeshReport {
     /// Measures a mesh (positions in m).
     pub fn of(mesh: &HexMesh, face_nodes: usize) -> Self {
         let mut min_sj = f64::INFINITY;
+        let mut worst_element = 0;
         let mut edges = Vec::with_capacity(mesh.elements.len() * 12);
         const EDGES: [(usize, usize); 12] = [
             (0, 1),
@@ -65,9 +68,14 @@ impl MeshReport {
             (2, 6),
             (3, 7),
         ];
-        for e in &mesh.elements {
+        for (i, e) in mesh.elements.iter().enumerate() {
             let x: [Vec3; 8] = std::array::from_fn(|k| mesh.nodes[e[k]]);
-            min_sj = min_sj.min(scaled_jacobian(&x));
+            let sj = scaled_jacobian(&x);
+            // A NaN (a collapsed edge) counts as the worst.
+            if sj.is_nan() || sj < min_sj {
+                min_sj = if sj.is_nan() { f64::NEG_INFINITY } else { sj };
+                worst_element = i;
+            }
             for (a, b) in EDGES {
                 edges.push((x[a] - x[b]).norm() * 1e3);
             }
@@ -77,6 +85,7 @@ impl MeshReport {
             elements: mesh.elements.len(),
             nodes: face_nodes,
             min_scaled_jacobian: min_sj,
+            worst_element,
             median_edge_mm: edges.get(edges.len() / 2).copied().unwrap_or(0.0),
         }
     }
