@@ -325,7 +325,10 @@ class Instance:
         st = self.call("fmi2ExitInitializationMode")
         assert st == OK, f"exitInitializationMode: {STATUS_NAMES[st]}\n{self.log_text()}"
 
-    def do_step(self, t: float, h: float, no_set_prior: bool = True) -> int:
+    def do_step(self, t: float, h: float, no_set_prior: bool = False) -> int:
+        # Default fmi2False: the tests roll back with fmi2SetFMUstate after stepping, which
+        # fmi2True (noSetFMUStatePriorToCurrentPoint) promises not to do. fmpy.simulate_fmu
+        # (the paper runs) sends fmi2True.
         return self.call("fmi2DoStep", t, h, FMI2_TRUE if no_set_prior else FMI2_FALSE)
 
     def real_status(self, kind: int) -> tuple[int, float]:

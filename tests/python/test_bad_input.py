@@ -14,17 +14,13 @@ INPUTS = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
 TARGET = "OO.upper.D3"
 
 
-def _usable_or_refusing(inst, reference_after):
-    """After a refused call: the next step equals an untouched instance's, or is cleanly refused
-    and a reset brings the instance back."""
+def _unchanged(inst, reference_after):
+    """After a refused call the instance goes on as if the call had not been made (fmi/src/
+    instance.rs: a rejected call "changes nothing, so the caller can correct it and go on"): the
+    next step is OK and equals an untouched instance's bit for bit."""
     st = inst.do_step(6 * H, H)
-    if st == OK:
-        assert same_bits(inst.outputs(), reference_after), "the refused call changed the state"
-    else:
-        assert st == ERROR
-        assert inst.call("fmi2Reset") == OK
-        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
-        assert inst.do_step(0.0, H) == OK
+    assert st == OK, f"the refused call broke the instance: {STATUS_NAMES[st]}\n{inst.log_text()}"
+    assert same_bits(inst.outputs(), reference_after), "the refused call changed the state"
 
 
 def _reference(fmu):
@@ -51,10 +47,10 @@ def test_non_finite_activation_is_refused(fmu, bad):
         assert inst.set_real([TARGET], [bad]) == ERROR
         assert any(TARGET in r.message and r.status == ERROR for r in inst.logs()), inst.log_text()
         st, now = inst.get_real([TARGET])
-        if st == OK:
-            assert now == before, "the refused value was stored"
-            assert same_bits(inst.outputs(), outs)
-        _usable_or_refusing(inst, after)
+        assert st == OK, inst.log_text()
+        assert now == before, "the refused value was stored"
+        assert same_bits(inst.outputs(), outs)
+        _unchanged(inst, after)
 
 
 def test_non_finite_in_a_batch_changes_nothing(fmu):
@@ -64,8 +60,9 @@ def test_non_finite_in_a_batch_changes_nothing(fmu):
         assert st == ERROR
         assert any("OO.upper.D2" in r.message for r in inst.logs()), inst.log_text()
         st, v = inst.get_real(["OO.upper.D1"])
-        if st == OK:
-            assert v == [0.0], "a refused batch must not be applied partially"
+        assert st == OK, inst.log_text()
+        assert v == [0.0], "a refused batch must not be applied partially"
+        assert inst.do_step(0.0, H) == OK, "a refused batch must leave the instance usable"
 
 
 @pytest.mark.parametrize("value,clamped", [(1.5, 1.0), (-0.25, 0.0), (1e300, 1.0)])
@@ -166,6 +163,29 @@ def test_inconsistent_anatomy_is_named(fmu):
         assert st == ERROR, f"{name}=6 mm accepted"
         assert any("anatomy." in r.message for r in inst.logs()), inst.log_text()
         assert inst.call("fmi2Reset") == OK
+
+
+def test_anatomy_that_would_invert_the_mesh_is_refused_by_name(fmu):
+    """Each value within its bounds, together a steep alveolar setback on a short upper lip under
+    a tall patch: the upper face would recede behind the arch axis at the top rim and invert
+    elements (tests/anatomy_fuzz.rs). Refused at ExitInitializationMode, naming the parameter."""
+    values = {"anatomy.archRadius": 35.0, "anatomy.faceHalfWidth": 54.0,
+              "anatomy.ooRingWidth": 2.5, "anatomy.faceTop": 40.0,
+              "anatomy.upperLipHeight": 12.0, "anatomy.upperIncisorEdge": 2.0,
+              "anatomy.upperAlveolarSetback": 8.0, lx.MESH_LEVEL_PARAM: 0}
+    with Instance(fmu) as inst:
+        inst.setup()
+        for name, v in values.items():
+            assert inst.set_value(name, v) in (OK, WARNING), name
+        inst.call("fmi2EnterInitializationMode")
+        st = inst.call("fmi2ExitInitializationMode")
+        assert st == ERROR, f"accepted: {STATUS_NAMES[st]}"
+        assert any("anatomy.upperAlveolarSetback" in r.message and r.status == ERROR
+                   for r in inst.logs()), inst.log_text()
+        assert inst.do_step(0.0, H) == ERROR
+        assert inst.call("fmi2Reset") == OK
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        assert inst.do_step(0.0, H) == OK
 
 
 def test_outputs_never_nan_after_refusals(fmu):

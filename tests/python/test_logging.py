@@ -118,3 +118,23 @@ def test_set_debug_logging_follows_the_standard(fmu):
         n = len(inst.logs())
         assert inst.do_step(lx.COMM_STEP, lx.COMM_STEP) == OK
         assert _debug_categories(inst, n) == set(), inst.log_text()
+
+
+def test_callbacks_are_copied_at_instantiate(fmu):
+    """FMI.md: the FMU copies the logger and componentEnvironment out of the callbacks struct in
+    fmi2Instantiate (the importer may reuse or free the struct afterwards). Clobber the struct
+    after instantiation: later messages still reach the original logger with the original
+    environment."""
+    from fmpy.fmi2 import fmi2CallbackLoggerTYPE
+
+    def body():
+        with Instance(fmu) as inst:
+            assert inst.component
+            env = inst.env_id
+            inst.callbacks.logger = fmi2CallbackLoggerTYPE()  # NULL
+            inst.callbacks.componentEnvironment = None
+            inst.clear_logs()
+            st, _ = inst.get_real([999_999])  # an error, always logged
+            assert st == ERROR
+            assert any(r.status == ERROR and r.env == env for r in inst.logs()), inst.log_text()
+    assert run_isolated(body) == 0

@@ -29,7 +29,10 @@ def finding(fid: str, *values):
     """A pytest.param for finding ``fid``: xfail(strict) when it is a known disagreement."""
     marks = [pytest.mark.finding]
     if fid in KNOWN_DISAGREEMENTS:
-        marks.append(pytest.mark.xfail(strict=True, reason=f"{fid}: {KNOWN_DISAGREEMENTS[fid]}"))
+        # raises=AssertionError: only the finding's own assertion may fail; a KeyError or
+        # TypeError (a broken test or a missing output) is a failure, not a known disagreement.
+        marks.append(pytest.mark.xfail(strict=True, raises=AssertionError,
+                                       reason=f"{fid}: {KNOWN_DISAGREEMENTS[fid]}"))
     return pytest.param(fid, *values, id=fid, marks=marks)
 
 

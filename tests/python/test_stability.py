@@ -176,7 +176,8 @@ KNOWN_FAILING: set[str] = set()
 
 
 @pytest.mark.parametrize("name", [
-    pytest.param(n, marks=pytest.mark.xfail(reason="accepted contact penetration > PEN_BOUND (issue 7 report)"))
+    pytest.param(n, marks=pytest.mark.xfail(strict=True, raises=AssertionError,
+                                           reason="accepted contact penetration > PEN_BOUND (issue 7 report)"))
     if n in KNOWN_FAILING else n for n in QUICK_CASES])
 def test_named_stability_case(fmu, level, name):
     case = dict(rs.cases(fmu.vars)[name])

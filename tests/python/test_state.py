@@ -87,10 +87,26 @@ def test_serialized_state_restores_in_another_instance(fmu, reuse):
         assert same_bits(x, y), f"step {k} after deserialise differs"
 
 
+def _set_inputs_at(inst, t):
+    names = sorted(INPUTS)
+    assert inst.set_real(names, [lx.profile_at(INPUTS[m], t) for m in names]) == OK
+
+
 @pytest.mark.parametrize("kind", ["garbage", "truncated", "empty"])
 def test_bad_serialized_state_is_refused(fmu, kind):
+    """README: a buffer this binary did not write "is refused with fmi2Error and leaves the
+    instance as it was": refused mid-run, between setting the inputs and the step, the step
+    equals an untouched instance's bit for bit (time, state and the inputs just set kept)."""
+    with Instance(fmu) as ref:
+        ref.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(ref, INPUTS, 0.0, 4)
+        _set_inputs_at(ref, 4 * H)
+        assert ref.do_step(4 * H, H) == OK
+        want = ref.outputs()
     with Instance(fmu) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(inst, INPUTS, 0.0, 4)
+        _set_inputs_at(inst, 4 * H)
         st, s = inst.get_state()
         st, data = inst.serialize(s)
         bad = {"garbage": b"\x5a" * len(data), "truncated": data[: len(data) // 2],
@@ -98,7 +114,8 @@ def test_bad_serialized_state_is_refused(fmu, kind):
         st, s2 = inst.deserialize(bad)
         assert st == ERROR, f"{kind} state accepted"
         assert inst.logs(), "refusal not logged"
-        assert inst.do_step(0.0, H) == OK, "the instance stays usable"
+        assert inst.do_step(4 * H, H) == OK, "the instance stays usable"
+        assert same_bits(inst.outputs(), want), "the refusal changed the instance"
         inst.free_state(s)
 
 

@@ -3,7 +3,8 @@
 //!
 //! Usage: `lipjaw-package-fmu [--so PATH] [--out DIR] [--keep-debug]` or
 //! `lipjaw-package-fmu --markdown`.
-//! Defaults: `--so <workspace>/target/release/libLipJaw.so`, `--out <workspace>/target/fmu`.
+//! Defaults: `--so` the `libLipJaw.so` beside this binary (the same cargo profile directory),
+//! `--out <workspace>/target/fmu`.
 //! The library goes into the archive without its debug info (`strip --strip-debug`, else
 //! `objcopy --strip-debug`, on a temporary copy: the release profile keeps `debug = 1` for
 //! profiling, and rebuilding without it would cost CI a second release build); `--keep-debug`
@@ -28,7 +29,13 @@ fn main() -> ExitCode {
 fn run() -> Result<(), String> {
     let manifest = PathBuf::from(env!("CARGO_MANIFEST_DIR"));
     let root = manifest.parent().map_or(manifest.clone(), PathBuf::from);
-    let mut so = root.join("target/release/libLipJaw.so");
+    // The cdylib beside this binary: `cargo run --release` puts both in the same profile
+    // directory, wherever CARGO_TARGET_DIR, build.target-dir or --target put it (a fixed
+    // `target/release` would pack a stale library from an earlier build there).
+    let mut so = std::env::current_exe()
+        .ok()
+        .and_then(|exe| exe.parent().map(|d| d.join("libLipJaw.so")))
+        .unwrap_or_else(|| root.join("target/release/libLipJaw.so"));
     let mut out = root.join("target/fmu");
     let mut keep_debug = false;
     let mut args = std::env::args().skip(1);
