@@ -287,7 +287,9 @@ impl Instance {
     }
 
     /// `fmi2SetupExperiment`. The importer's tolerance is not used: the solver's is the
-    /// parameter `solver.tolerance`.
+    /// parameter `solver.tolerance`. A defined tolerance is an ignored argument, so it is
+    /// logged as a warning in `logStatusWarning` (the category that declares ignored arguments);
+    /// the call still returns `fmi2OK`.
     pub fn setup_experiment(
         &mut self,
         tolerance: Option<f64>,
@@ -308,10 +310,10 @@ impl Instance {
         }
         if let Some(t) = tolerance {
             self.log(
-                Status::Ok,
-                Category::Calls,
+                Status::Warning,
+                Category::Warning,
                 &format!(
-                    "tolerance {t} ignored: the Newton tolerance is the parameter solver.tolerance"
+                    "fmi2SetupExperiment: tolerance {t} ignored: the Newton tolerance is the parameter solver.tolerance"
                 ),
             );
         }

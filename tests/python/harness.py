@@ -312,10 +312,11 @@ class Instance:
                          FMI2_FALSE if tolerance is None else FMI2_TRUE, tolerance or 0.0,
                          start, FMI2_FALSE if stop is None else FMI2_TRUE, stop or 0.0)
 
-    def initialize(self, params: dict | None = None, start: float = 0.0, stop: float | None = None) -> None:
+    def initialize(self, params: dict | None = None, start: float = 0.0, stop: float | None = None,
+                   tolerance: float | None = None) -> None:
         """setupExperiment, set parameters, enter and exit initialisation; asserts OK."""
         assert self.component, "instantiation returned NULL"
-        st = self.setup(start, stop)
+        st = self.setup(start, stop, tolerance)
         assert st == OK, f"setupExperiment: {STATUS_NAMES[st]}\n{self.log_text()}"
         for k, v in (params or {}).items():
             st = self.set_value(k, v)

@@ -12,8 +12,8 @@ import urllib.parse
 import pytest
 
 import lipjaw_experiments as lx
-from harness import (DISCARD, ERROR, FATAL, OK, STATUS_NAMES, WARNING, Instance, drive,
-                     parse_start, run_isolated, same_bits, SEMANTICS_STEP)
+from harness import (DISCARD, ERROR, FATAL, OK, STATUS_NAMES, TERMINATED, WARNING, Instance,
+                     drive, parse_start, run_isolated, same_bits, SEMANTICS_STEP)
 
 H = SEMANTICS_STEP
 RAMP = {n: lx.paper_ramp(0.5) for n in lx.upper_lower_all_layers(3, 2)}
@@ -251,6 +251,77 @@ def test_start_time_and_stop_time(fmu):
         assert inst.do_step(0.21, H) == ERROR, "stepping past the stop time"
 
 
+# -- fmi2SetupExperiment's tolerance ---------------------------------------------------------
+# fmi/src/instance.rs (Instance::setup_experiment): "The importer's tolerance is not used: the
+# solver's is the parameter solver.tolerance", and the call logs that it ignored it. Full Newton
+# (solver.fullNewton), the one scheme whose result depends on a tolerance, shows it either way.
+TOL_PARAMS = {lx.MESH_LEVEL_PARAM: 0, "solver.fullNewton": True}
+TOL_STEPS = 6
+
+
+def _tolerance_run(fmu, setup, params=TOL_PARAMS):
+    """Instantiates with logging on, calls ``setup(inst)`` (fmi2SetupExperiment), sets
+    ``params``, initialises and runs TOL_STEPS of the ramp: (solver.tolerance read back after
+    initialisation, the outputs after each step, the log)."""
+    with Instance(fmu, logging_on=True) as inst:
+        st = setup(inst)
+        assert st == OK, f"fmi2SetupExperiment: {STATUS_NAMES[st]}\n{inst.log_text()}"
+        for k, v in params.items():
+            assert inst.set_value(k, v) == OK, inst.log_text()
+        assert inst.call("fmi2EnterInitializationMode") == OK, inst.log_text()
+        assert inst.call("fmi2ExitInitializationMode") == OK, inst.log_text()
+        st, (tol,) = inst.get_real(["solver.tolerance"])
+        assert st == OK, inst.log_text()
+        hist = drive(inst, RAMP, 0.0, TOL_STEPS)
+        return tol, hist, inst.logs()
+
+
+def _tolerance_lines(logs):
+    return [r for r in logs if "tolerance" in r.message and "ignored" in r.message]
+
+
+@pytest.mark.parametrize("tolerance", [1e-2, 1e-12])
+def test_setup_experiment_tolerance_is_ignored_as_documented(fmu, tolerance):
+    """toleranceDefined = true: fmi2SetupExperiment returns OK, logs that the tolerance is
+    ignored (naming solver.tolerance, which governs instead) as a warning in logStatusWarning,
+    the category declared for ignored arguments, leaves solver.tolerance at its start
+    value and changes no result: a full-Newton run equals bit for bit one with toleranceDefined =
+    false. (The run is sensitive to a tolerance: solver.tolerance = the same value changes it.)"""
+    start = float(fmu.vars["solver.tolerance"].start)
+    tol_u, hist_u, logs_u = _tolerance_run(fmu, lambda i: i.setup())
+    tol_d, hist_d, logs_d = _tolerance_run(fmu, lambda i: i.setup(tolerance=tolerance))
+    assert tol_u == start, f"toleranceDefined = false: solver.tolerance {tol_u}, start {start}"
+    assert tol_d == start, \
+        f"fmi2SetupExperiment(tolerance = {tolerance}) changed solver.tolerance to {tol_d}"
+    lines = _tolerance_lines(logs_d)
+    assert lines and all("solver.tolerance" in r.message and r.status == WARNING
+                         and r.category == "logStatusWarning" for r in lines), \
+        "the ignored tolerance is not reported as a logStatusWarning warning naming " \
+        "solver.tolerance: " + ("\n".join(str(r) for r in lines) or "no line says so")
+    assert all(same_bits(a, b) for a, b in zip(hist_d, hist_u)), \
+        f"fmi2SetupExperiment(tolerance = {tolerance}) changed the results"
+    # The comparison has power: the same tolerance as the parameter changes the run.
+    _, hist_p, _ = _tolerance_run(fmu, lambda i: i.setup(),
+                                  {**TOL_PARAMS, "solver.tolerance": tolerance})
+    assert not all(same_bits(a, b) for a, b in zip(hist_p, hist_u)), \
+        f"solver.tolerance = {tolerance} does not change the full-Newton run: the test shows nothing"
+
+
+def test_setup_experiment_tolerance_not_defined_leaves_the_defaults(fmu):
+    """toleranceDefined = false with a tolerance value beside it: the value is not read (no
+    "ignored" line, solver.tolerance at its start value, the run equal to one with tolerance 0)."""
+    start = float(fmu.vars["solver.tolerance"].start)
+    tol_a, hist_a, logs_a = _tolerance_run(
+        fmu, lambda i: i.call("fmi2SetupExperiment", 0, 1e-2, 0.0, 0, 0.0))
+    tol_b, hist_b, _ = _tolerance_run(
+        fmu, lambda i: i.call("fmi2SetupExperiment", 0, 0.0, 0.0, 0, 0.0))
+    assert tol_a == start and tol_b == start, (tol_a, tol_b, start)
+    assert not _tolerance_lines(logs_a), \
+        "toleranceDefined = false, yet the tolerance was read:\n" + \
+        "\n".join(str(r) for r in _tolerance_lines(logs_a))
+    assert all(same_bits(a, b) for a, b in zip(hist_a, hist_b))
+
+
 def test_terminate_rules(fmu):
     with Instance(fmu) as inst:
         assert inst.call("fmi2Terminate") == ERROR, "terminate from instantiated"
@@ -406,6 +477,64 @@ def test_reset_then_rerun_equals_fresh_instance(fmu):
         b.initialize({lx.MESH_LEVEL_PARAM: 0})
         hb = drive(b, RAMP, 0.0, 6)
     assert all(same_bits(x, y) for x, y in zip(ha, hb))
+
+
+
+def test_reset_from_terminated_equals_fresh_instance(fmu):
+    """fmi2Reset after fmi2Terminate: back to instantiated (Get is illegal again) with every start
+    value restored: the first run's parameter (material.c10), start and stop time and an input
+    that the second run never sets (OO.upper.S1) are gone, and after re-initialisation the
+    outputs of a short run equal a fresh instance's bit for bit."""
+    assert "OO.upper.S1" not in RAMP
+    with Instance(fmu) as a:
+        a.initialize({lx.MESH_LEVEL_PARAM: 0, "material.c10": 4000.0}, start=0.1, stop=0.2)
+        assert a.set_real(["OO.upper.S1"], [0.4]) == OK
+        drive(a, RAMP, 0.1, 4)
+        assert a.call("fmi2Terminate") == OK, a.log_text()
+        assert a.boolean_status(TERMINATED) == (OK, True)
+        assert a.call("fmi2Reset") == OK, a.log_text()
+        st, _ = a.get_real([lx.METRIC_OUTPUTS["Pu"]])
+        assert st == ERROR, "after reset from terminated the instance is instantiated again"
+        a.initialize({lx.MESH_LEVEL_PARAM: 0})
+        init_a = a.outputs()
+        ha = drive(a, RAMP, 0.0, 6)
+    with Instance(fmu) as b:
+        b.initialize({lx.MESH_LEVEL_PARAM: 0})
+        init_b = b.outputs()
+        hb = drive(b, RAMP, 0.0, 6)
+    assert same_bits(init_a, init_b), "initial outputs after reset from terminated differ"
+    for k, (x, y) in enumerate(zip(ha, hb)):
+        assert same_bits(x, y), f"step {k} after reset from terminated differs: {x} vs {y}"
+
+
+def test_reset_from_step_failed_equals_fresh_instance(fmu):
+    """fmi2Reset after a step returned fmi2Discard (step failed; test_stability's provocation):
+    back to instantiated with every start value restored (the provocation's parameters and the
+    fully activated inputs are gone); after re-initialisation a short run equals a fresh
+    instance's bit for bit."""
+    from test_stability import PROVOCATION
+
+    with Instance(fmu) as a:
+        a.initialize({lx.MESH_LEVEL_PARAM: 0, **PROVOCATION})
+        assert a.do_step(0.0, lx.COMM_STEP) == OK, a.log_text()
+        names = lx.all_oo_inputs()
+        assert a.set_real(names, [1.0] * len(names)) == OK
+        st = a.do_step(lx.COMM_STEP, lx.DURATION - lx.COMM_STEP)
+        assert st == DISCARD, f"the provocation no longer discards ({STATUS_NAMES[st]})"
+        assert a.do_step(lx.COMM_STEP, H) == ERROR, "doStep in step failed is illegal"
+        assert a.call("fmi2Reset") == OK, a.log_text()
+        st, _ = a.get_real([lx.METRIC_OUTPUTS["Pu"]])
+        assert st == ERROR, "after reset from step failed the instance is instantiated again"
+        a.initialize({lx.MESH_LEVEL_PARAM: 0})
+        init_a = a.outputs()
+        ha = drive(a, RAMP, 0.0, 6)
+    with Instance(fmu) as b:
+        b.initialize({lx.MESH_LEVEL_PARAM: 0})
+        init_b = b.outputs()
+        hb = drive(b, RAMP, 0.0, 6)
+    assert same_bits(init_a, init_b), "initial outputs after reset from step failed differ"
+    for k, (x, y) in enumerate(zip(ha, hb)):
+        assert same_bits(x, y), f"step {k} after reset from step failed differs: {x} vs {y}"
 
 
 # -- unsupported functions and NULL pointers ------------------------------------------------

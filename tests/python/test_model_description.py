@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 import re
 import xml.etree.ElementTree as ET
 import zipfile
@@ -100,6 +101,104 @@ def test_units_defined_and_display_units_belong(root):
         if disp is not None:
             assert unit is not None and disp in units[unit], \
                 f"{sv.get('name')}: displayUnit {disp} does not belong to {unit}"
+
+
+# -- units: the base-unit exponents and factors follow from the unit's name ---------------------
+# A unit name is parsed as SI: factors joined by "." or "*", one "/" (numerator "1" allowed),
+# each factor an optional SI prefix, a symbol and an integer power ("mm2", "cm3", "kPa", "1/s").
+# Its value is (factor to SI, exponents of kg, m, s, A, K, mol, cd, rad).
+_BASE_ATTRS = ("kg", "m", "s", "A", "K", "mol", "cd", "rad")
+_SYMBOLS = {  # symbol: (factor to SI, {base: exponent})
+    "m": (1.0, {"m": 1}), "s": (1.0, {"s": 1}), "g": (1e-3, {"kg": 1}), "A": (1.0, {"A": 1}),
+    "K": (1.0, {"K": 1}), "mol": (1.0, {"mol": 1}), "cd": (1.0, {"cd": 1}),
+    "rad": (1.0, {"rad": 1}), "deg": (math.pi / 180, {"rad": 1}),
+    "N": (1.0, {"kg": 1, "m": 1, "s": -2}), "Pa": (1.0, {"kg": 1, "m": -1, "s": -2}),
+    "J": (1.0, {"kg": 1, "m": 2, "s": -2}), "W": (1.0, {"kg": 1, "m": 2, "s": -3}),
+    "Hz": (1.0, {"s": -1}), "min": (60.0, {"s": 1}), "h": (3600.0, {"s": 1}),
+    "l": (1e-3, {"m": 3}), "L": (1e-3, {"m": 3}),
+}
+_PREFIXES = {"p": 1e-12, "n": 1e-9, "u": 1e-6, "\u00b5": 1e-6, "m": 1e-3, "c": 1e-2, "d": 1e-1,
+             "k": 1e3, "M": 1e6, "G": 1e9}
+# The names the brief of these tests listed, against the parser (so that a wrong parser shows).
+_KNOWN = {
+    "mm": (1e-3, {"m": 1}), "mm2": (1e-6, {"m": 2}), "kg/m3": (1.0, {"kg": 1, "m": -3}),
+    "Pa": (1.0, {"kg": 1, "m": -1, "s": -2}), "s": (1.0, {"s": 1}), "1/s": (1.0, {"s": -1}),
+    "N": (1.0, {"kg": 1, "m": 1, "s": -2}), "kPa": (1e3, {"kg": 1, "m": -1, "s": -2}),
+    "cm": (1e-2, {"m": 1}), "cm2": (1e-4, {"m": 2}), "g/cm3": (1e3, {"kg": 1, "m": -3}),
+    "ms": (1e-3, {"s": 1}), "N/mm": (1e3, {"kg": 1, "s": -2}), "kg.m2": (1.0, {"kg": 1, "m": 2}),
+}
+
+
+def _si_factor(tok: str) -> tuple[float, dict]:
+    m = re.fullmatch(r"([A-Za-z\u00b5]+)(-?\d+)?", tok)
+    assert m, f"cannot parse unit factor {tok!r}: extend the test's unit parser"
+    sym, power = m.group(1), int(m.group(2) or 1)
+    if sym in _SYMBOLS:
+        f, exps = _SYMBOLS[sym]
+    elif sym[:1] in _PREFIXES and sym[1:] in _SYMBOLS:
+        f, exps = _SYMBOLS[sym[1:]]
+        f *= _PREFIXES[sym[:1]]
+    else:
+        raise AssertionError(f"unknown unit symbol {sym!r}: extend the test's unit parser")
+    return f ** power, {k: e * power for k, e in exps.items()}
+
+
+def si_of_unit_name(name: str) -> tuple[float, dict]:
+    """(factor to SI, nonzero base exponents) of a unit name like "kg/m3"."""
+    parts = name.split("/")
+    assert 1 <= len(parts) <= 2 and all(parts), f"cannot parse unit name {name!r}"
+    factor, exps = 1.0, {}
+    for sign, part in zip((1, -1), parts):
+        if part == "1":
+            continue
+        for tok in re.split(r"[.*]", part):
+            f, e = _si_factor(tok)
+            factor *= f ** sign
+            for k, x in e.items():
+                exps[k] = exps.get(k, 0) + sign * x
+    return factor, {k: x for k, x in exps.items() if x}
+
+
+def _close(a: float, b: float) -> bool:
+    return math.isclose(a, b, rel_tol=1e-12)
+
+
+def test_unit_base_units_and_display_factors_are_physically_right(root):
+    """Every Unit's BaseUnit has the exponents and factor its name means (mm: m = 1, factor
+    1e-3; mm2: m = 2, 1e-6; Pa: kg = 1, m = -1, s = -2; kg/m3: kg = 1, m = -3; 1/s: s = -1; ...),
+    no offset and no attribute outside FMI 2.0's; every DisplayUnit is of the same dimension as
+    its unit and its factor converts the unit's value into it (FMI 2.0 §2.2.2: display value =
+    factor * unit value + offset, so factor = the unit's SI factor / the display unit's)."""
+    for name, want in _KNOWN.items():
+        got = si_of_unit_name(name)
+        assert _close(got[0], want[0]) and got[1] == want[1], f"parser: {name} -> {got}, not {want}"
+    defs = root.find("UnitDefinitions")
+    assert defs is not None and len(defs) > 0, "no UnitDefinitions"
+    seen = set()
+    for u in defs.findall("Unit"):
+        name = u.get("name")
+        assert name not in seen, f"unit {name} defined twice"
+        seen.add(name)
+        base = u.find("BaseUnit")
+        assert base is not None, f"unit {name} has no BaseUnit"
+        extra = set(base.attrib) - set(_BASE_ATTRS) - {"factor", "offset"}
+        assert not extra, f"{name}: BaseUnit attributes {extra} are not FMI 2.0's"
+        got_exps = {k: int(base.get(k)) for k in _BASE_ATTRS if int(base.get(k, "0")) != 0}
+        got_factor = float(base.get("factor", "1"))
+        want_factor, want_exps = si_of_unit_name(name)
+        assert got_exps == want_exps, f"{name}: BaseUnit exponents {got_exps}, SI says {want_exps}"
+        assert _close(got_factor, want_factor), \
+            f"{name}: BaseUnit factor {got_factor}, SI says {want_factor}"
+        assert float(base.get("offset", "0")) == 0.0, f"{name}: BaseUnit offset"
+        for d in u.findall("DisplayUnit"):
+            dname = d.get("name")
+            d_factor, d_exps = si_of_unit_name(dname)
+            assert d_exps == want_exps, \
+                f"display unit {dname} ({d_exps}) is not of the dimension of {name} ({want_exps})"
+            got = float(d.get("factor", "1"))
+            assert _close(got, want_factor / d_factor), \
+                f"display unit {dname} of {name}: factor {got}, should be {want_factor / d_factor}"
+            assert float(d.get("offset", "0")) == 0.0, f"display unit {dname} of {name}: offset"
 
 
 def test_physical_quantities_have_units(root):

@@ -7,7 +7,7 @@ import re
 import pytest
 
 import lipjaw_experiments as lx
-from harness import ERROR, OK, SEMANTICS_STEP, Instance, drive, same_bits
+from harness import ERROR, OK, SEMANTICS_STEP, STATUS_NAMES, Instance, drive, same_bits
 
 H = SEMANTICS_STEP
 # Inputs that change over the continuation so that a stale input or time would show.
@@ -117,6 +117,89 @@ def test_bad_serialized_state_is_refused(fmu, kind):
         assert inst.do_step(4 * H, H) == OK, "the instance stays usable"
         assert same_bits(inst.outputs(), want), "the refusal changed the instance"
         inst.free_state(s)
+
+
+# The serialized layout (fmi/src/instance.rs, Instance::serialize): the magic "LIPJAWF1", the
+# GUID's length (u32, little-endian) and its bytes, the FMU state, and at the end the
+# simulation's own block, which starts with the magic "LIPJAWS1" (src/simulation.rs).
+OUTER_MAGIC, SIM_MAGIC = b"LIPJAWF1", b"LIPJAWS1"
+
+
+def _other_guid(guid: str) -> str:
+    """A well-formed GUID of the same length that is not ``guid`` (every hex digit changed)."""
+    flip = {c: "0123456789abcdef"[(int(c, 16) + 7) % 16] for c in "0123456789abcdefABCDEF"}
+    other = "".join(flip.get(c, c) for c in guid)
+    assert other != guid and len(other) == len(guid)
+    return other
+
+
+def _patched(data: bytes, guid: str, kind: str) -> bytes:
+    assert data[:8] == OUTER_MAGIC, f"the serialized layout changed: header {data[:8]!r}"
+    n = int.from_bytes(data[8:12], "little")
+    assert data[12:12 + n] == guid.encode(), "the serialized layout changed: no GUID at 12"
+    rest = data[12 + n:]
+    if kind == "other-guid":
+        # Another build's state: the same layout, another GUID of the same length.
+        return data[:12] + _other_guid(guid).encode() + rest
+    if kind == "other-guid-length":
+        # The same GUID without its braces, the length field matching: a valid layout.
+        g = guid.strip("{}").encode()
+        assert len(g) != n
+        return OUTER_MAGIC + len(g).to_bytes(4, "little") + g + rest
+    if kind == "other-format-version":
+        return b"LIPJAWF2" + data[8:]
+    if kind == "other-simulation-header":
+        # After the GUID: state tag, time, start time, stop flag, stop time, the value count
+        # and 9 bytes per value, the simulation flag and the block's length (u64).
+        nv_at = 12 + n + 1 + 8 + 8 + 1 + 8
+        nv = int.from_bytes(data[nv_at:nv_at + 4], "little")
+        flag = nv_at + 4 + 9 * nv
+        at = flag + 1 + 8
+        assert data[flag] == 1 and data[at:at + 8] == SIM_MAGIC, \
+            "the serialized layout changed: no simulation block where expected"
+        return data[:at] + b"LIPJAWS2" + data[at + 8:]
+    raise AssertionError(kind)
+
+
+@pytest.mark.parametrize("kind", ["other-guid", "other-guid-length", "other-format-version",
+                                  "other-simulation-header"])
+def test_state_with_another_guid_or_header_is_refused(fmu, kind):
+    """A real serialized state whose header says it is from another FMU build (another GUID, of
+    the same or another length) or another format (the outer or the simulation block's magic)
+    is refused by fmi2DeSerializeFMUstate with fmi2Error and a log line, returns no state, and
+    leaves the instance as it was: mid-run, between setting the inputs and the step, the step
+    equals an untouched instance's bit for bit. The unpatched buffer is accepted (control)."""
+    with Instance(fmu) as ref:
+        ref.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(ref, INPUTS, 0.0, 4)
+        _set_inputs_at(ref, 4 * H)
+        assert ref.do_step(4 * H, H) == OK
+        want = ref.outputs()
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+        drive(inst, INPUTS, 0.0, 4)
+        _set_inputs_at(inst, 4 * H)
+        st, s = inst.get_state()
+        assert st == OK
+        st, data = inst.serialize(s)
+        assert st == OK
+        assert inst.free_state(s) == OK
+        st, good = inst.deserialize(data)
+        assert st == OK and good.value, f"the unpatched buffer is refused:\n{inst.log_text()}"
+        assert inst.free_state(good) == OK
+        bad = _patched(data, fmu.md.guid, kind)
+        assert len(bad) != len(data) or bad != data
+        inst.clear_logs()
+        st, s2 = inst.deserialize(bad)
+        assert st == ERROR, f"{kind}: a state from another build or format was accepted " \
+                            f"({STATUS_NAMES[st]})"
+        assert not s2.value, f"{kind}: a refused buffer returned a state"
+        errors = [r for r in inst.logs() if r.status == ERROR and "DeSerialize" in r.message]
+        assert errors, f"{kind}: refusal not logged:\n{inst.log_text()}"
+        if kind.startswith("other-guid"):
+            assert any("GUID" in r.message for r in errors), inst.log_text()
+        assert inst.do_step(4 * H, H) == OK, f"the instance stays usable:\n{inst.log_text()}"
+        assert same_bits(inst.outputs(), want), f"{kind}: the refusal changed the instance"
 
 
 def test_state_of_another_mesh_level(fmu):
