@@ -480,6 +480,21 @@ def test_reset_then_rerun_equals_fresh_instance(fmu):
 
 
 
+def _assert_reinitialised_like_fresh(fmu, a, whence: str) -> None:
+    """Re-initialises the reset instance ``a`` and checks that its initial outputs and a short
+    run equal a fresh instance's bit for bit."""
+    a.initialize({lx.MESH_LEVEL_PARAM: 0})
+    init_a = a.outputs()
+    ha = drive(a, RAMP, 0.0, 6)
+    with Instance(fmu) as b:
+        b.initialize({lx.MESH_LEVEL_PARAM: 0})
+        init_b = b.outputs()
+        hb = drive(b, RAMP, 0.0, 6)
+    assert same_bits(init_a, init_b), f"initial outputs after reset from {whence} differ"
+    for k, (x, y) in enumerate(zip(ha, hb)):
+        assert same_bits(x, y), f"step {k} after reset from {whence} differs: {x} vs {y}"
+
+
 def test_reset_from_terminated_equals_fresh_instance(fmu):
     """fmi2Reset after fmi2Terminate: back to instantiated (Get is illegal again) with every start
     value restored: the first run's parameter (material.c10), start and stop time and an input
@@ -495,16 +510,7 @@ def test_reset_from_terminated_equals_fresh_instance(fmu):
         assert a.call("fmi2Reset") == OK, a.log_text()
         st, _ = a.get_real([lx.METRIC_OUTPUTS["Pu"]])
         assert st == ERROR, "after reset from terminated the instance is instantiated again"
-        a.initialize({lx.MESH_LEVEL_PARAM: 0})
-        init_a = a.outputs()
-        ha = drive(a, RAMP, 0.0, 6)
-    with Instance(fmu) as b:
-        b.initialize({lx.MESH_LEVEL_PARAM: 0})
-        init_b = b.outputs()
-        hb = drive(b, RAMP, 0.0, 6)
-    assert same_bits(init_a, init_b), "initial outputs after reset from terminated differ"
-    for k, (x, y) in enumerate(zip(ha, hb)):
-        assert same_bits(x, y), f"step {k} after reset from terminated differs: {x} vs {y}"
+        _assert_reinitialised_like_fresh(fmu, a, "terminated")
 
 
 def test_reset_from_step_failed_equals_fresh_instance(fmu):
@@ -525,16 +531,7 @@ def test_reset_from_step_failed_equals_fresh_instance(fmu):
         assert a.call("fmi2Reset") == OK, a.log_text()
         st, _ = a.get_real([lx.METRIC_OUTPUTS["Pu"]])
         assert st == ERROR, "after reset from step failed the instance is instantiated again"
-        a.initialize({lx.MESH_LEVEL_PARAM: 0})
-        init_a = a.outputs()
-        ha = drive(a, RAMP, 0.0, 6)
-    with Instance(fmu) as b:
-        b.initialize({lx.MESH_LEVEL_PARAM: 0})
-        init_b = b.outputs()
-        hb = drive(b, RAMP, 0.0, 6)
-    assert same_bits(init_a, init_b), "initial outputs after reset from step failed differ"
-    for k, (x, y) in enumerate(zip(ha, hb)):
-        assert same_bits(x, y), f"step {k} after reset from step failed differs: {x} vs {y}"
+        _assert_reinitialised_like_fresh(fmu, a, "step failed")
 
 
 # -- unsupported functions and NULL pointers ------------------------------------------------

@@ -92,21 +92,30 @@ def _set_inputs_at(inst, t):
     assert inst.set_real(names, [lx.profile_at(INPUTS[m], t) for m in names]) == OK
 
 
+def _to_mid_run(inst):
+    """Initialises, steps four times and sets the next step's inputs (the point at which the
+    refusal tests refuse a buffer)."""
+    inst.initialize({lx.MESH_LEVEL_PARAM: 0})
+    drive(inst, INPUTS, 0.0, 4)
+    _set_inputs_at(inst, 4 * H)
+
+
+def _mid_run_reference(fmu):
+    """The outputs after the fifth step of an untouched instance."""
+    with Instance(fmu) as ref:
+        _to_mid_run(ref)
+        assert ref.do_step(4 * H, H) == OK
+        return ref.outputs()
+
+
 @pytest.mark.parametrize("kind", ["garbage", "truncated", "empty"])
 def test_bad_serialized_state_is_refused(fmu, kind):
     """README: a buffer this binary did not write "is refused with fmi2Error and leaves the
     instance as it was": refused mid-run, between setting the inputs and the step, the step
     equals an untouched instance's bit for bit (time, state and the inputs just set kept)."""
-    with Instance(fmu) as ref:
-        ref.initialize({lx.MESH_LEVEL_PARAM: 0})
-        drive(ref, INPUTS, 0.0, 4)
-        _set_inputs_at(ref, 4 * H)
-        assert ref.do_step(4 * H, H) == OK
-        want = ref.outputs()
+    want = _mid_run_reference(fmu)
     with Instance(fmu) as inst:
-        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
-        drive(inst, INPUTS, 0.0, 4)
-        _set_inputs_at(inst, 4 * H)
+        _to_mid_run(inst)
         st, s = inst.get_state()
         st, data = inst.serialize(s)
         bad = {"garbage": b"\x5a" * len(data), "truncated": data[: len(data) // 2],
@@ -169,16 +178,9 @@ def test_state_with_another_guid_or_header_is_refused(fmu, kind):
     is refused by fmi2DeSerializeFMUstate with fmi2Error and a log line, returns no state, and
     leaves the instance as it was: mid-run, between setting the inputs and the step, the step
     equals an untouched instance's bit for bit. The unpatched buffer is accepted (control)."""
-    with Instance(fmu) as ref:
-        ref.initialize({lx.MESH_LEVEL_PARAM: 0})
-        drive(ref, INPUTS, 0.0, 4)
-        _set_inputs_at(ref, 4 * H)
-        assert ref.do_step(4 * H, H) == OK
-        want = ref.outputs()
+    want = _mid_run_reference(fmu)
     with Instance(fmu) as inst:
-        inst.initialize({lx.MESH_LEVEL_PARAM: 0})
-        drive(inst, INPUTS, 0.0, 4)
-        _set_inputs_at(inst, 4 * H)
+        _to_mid_run(inst)
         st, s = inst.get_state()
         assert st == OK
         st, data = inst.serialize(s)
