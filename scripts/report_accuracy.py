@@ -146,6 +146,7 @@ def quick_grid() -> tuple[list[Combo], Combo, list[Combo]]:
     """A few-minute subset on levels 0-1: the reference is level 1, 2.5 ms, Newton 1e-8."""
     c = [Combo(0, s, "LI", 1e-6) for s in (5.0, 10.0, 25.0, 50.0)]
     c += [Combo(0, 5.0, "N", 1e-6), Combo(1, 5.0, "LI", 1e-6), Combo(1, 25.0, "LI", 1e-6)]
+    c += [Combo(DEFAULT["level"], DEFAULT["step_ms"], "LI", 1e-6)]  # the library default
     c += [Combo(lev, 20.0, "LI", 1e-6, aug=1) for lev in (0, 1)]
     ref = Combo(1, 2.5, "N", 1e-8)
     neighbours = [Combo(0, 2.5, "N", 1e-8), Combo(1, 5.0, "N", 1e-8)]
@@ -174,6 +175,9 @@ def child(spec: dict) -> None:
             "max_penetration_mm": max(h.get("diagnostics.maxPenetration", [math.nan])),  # mm
             # The largest local error estimate of an accepted internal step (mm).
             "max_step_error_mm": max(h.get("diagnostics.maxStepError", [math.nan])),
+            # Metrics at every TRAJ_STEP (common to every step size here), for the error over
+            # the run: the 500 ms value alone, after a 100 ms hold, hides most of the time error.
+            "traj": traj_samples(h),
         }
     except Exception as e:  # a failed combination is a result, not a crash of the report
         msg = f"{type(e).__name__}: {e}"
@@ -183,6 +187,36 @@ def child(spec: dict) -> None:
             msg = "fmi2Discard (a step was rejected; fmpy then called fmi2SetReal in stepFailed)"
         out = {"ok": False, "error": msg[:500]}
     print("RESULT " + json.dumps(out), flush=True)
+
+
+#: Spacing (s) of the samples compared over the run: every communication step here (5, 10, 20,
+#: 25, 50 ms) divides it.
+TRAJ_STEP = 0.1
+TRAJ_OUTPUTS = {**lx.METRIC_OUTPUTS, "jaw_opening": lx.JAW_OPENING_OUTPUT}
+
+
+def traj_samples(h: dict) -> dict[str, list[float]]:
+    ts = h["time"]
+    out: dict[str, list[float]] = {}
+    for k in range(1, int(round(lx.DURATION / TRAJ_STEP)) + 1):
+        i = min(range(len(ts)), key=lambda j: abs(ts[j] - k * TRAJ_STEP))
+        if abs(ts[i] - k * TRAJ_STEP) > 1e-9:
+            continue
+        for m, v in TRAJ_OUTPUTS.items():
+            if v in h:
+                out.setdefault(m, []).append(h[v][i])
+    return out
+
+
+def traj_error(d: dict, ref: dict, case: str) -> float:
+    """Largest length error over the common samples of the run (NaN when either lacks them)."""
+    a, b = d.get("traj"), ref.get("traj")
+    if not a or not b:
+        return math.nan
+    keys = list(LENGTH_METRICS) + (["jaw_opening"] if SCENES[case] == 3 else [])
+    errs = [abs(x - y) for k in keys if k in a and k in b and len(a[k]) == len(b[k])
+            for x, y in zip(a[k], b[k])]
+    return max(errs) if errs else math.nan
 
 
 def run_child_rusage(fmu: str, case: str, combo: Combo, timeout_s: float) -> dict:
@@ -265,6 +299,8 @@ def main() -> int:
     ap.add_argument("--fmu", default=os.environ.get("LIPJAW_FMU", str(REPO / "target" / "fmu" / "LipJaw.fmu")))
     ap.add_argument("--cases", default="U3L2,jaw16")
     ap.add_argument("--resume", action="store_true", help="reuse results in OUT/runs.jsonl")
+    ap.add_argument("--repeats", type=int, default=1,
+                    help="runs per combination; wall = their median (results must be identical)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
@@ -295,7 +331,15 @@ def main() -> int:
                 if time.perf_counter() - t_start > a.budget_s:
                     skipped.append((case, combo))
                     continue
-                res = run_child_rusage(a.fmu, case, combo, a.timeout_s)
+                reps = [run_child_rusage(a.fmu, case, combo, a.timeout_s) for _ in range(max(1, a.repeats))]
+                res = reps[0]
+                if res.get("ok") and len(reps) > 1:
+                    walls = sorted(r.get("wall_s", math.nan) for r in reps)
+                    res["wall_runs"] = walls
+                    res["wall_s"] = walls[len(walls) // 2] if len(walls) % 2 else 0.5 * (
+                        walls[len(walls) // 2 - 1] + walls[len(walls) // 2])
+                    if any(r.get("final") != res.get("final") for r in reps[1:]):
+                        res["error_repeat"] = "repeats differ"
                 d = {"case": case, "combo": dataclasses.asdict(combo), **res}
                 done[(case, combo)] = d
                 log.write(json.dumps(d) + "\n")
@@ -303,10 +347,43 @@ def main() -> int:
                 status = "ok" if res.get("ok") else res.get("error", "failed")
                 print(f"  {case:6s} {combo.label:18s} {res.get('wall_s', math.nan):8.2f} s "
                       f"{res.get('peak_rss_mb', math.nan):6.0f} MB  {status}", flush=True)
-    return report(out, cases, combos, ref_combo, neighbours, done, skipped, a.quick)
+    prov = provenance(a)
+    rc = report(out, cases, combos, ref_combo, neighbours, done, skipped, a.quick, prov)
+    failed = [(c, k.label) for (c, k), d in done.items() if c in cases and not d.get("ok")]
+    if failed:
+        print(f"{len(failed)} run(s) failed: " + ", ".join(f"{c} {lab}" for c, lab in failed), file=sys.stderr)
+    return rc
 
 
-def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> int:
+def provenance(a) -> dict:
+    """What the report needs to be reproduced: command, commit, FMU, machine, affinity, load."""
+    import hashlib
+    import platform
+
+    def git(*args):
+        try:
+            return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True,
+                                  timeout=10).stdout.strip()
+        except Exception:
+            return "?"
+    cpu = "?"
+    try:
+        cpu = next(ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name"))
+    except Exception:
+        pass
+    try:
+        fmu_sha = hashlib.sha256(pathlib.Path(a.fmu).read_bytes()).hexdigest()[:16]
+    except Exception:
+        fmu_sha = "?"
+    return {"command": " ".join(sys.argv), "commit": git("rev-parse", "--short", "HEAD"),
+            "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+            "fmu": f"{a.fmu} (sha256 {fmu_sha})", "host": platform.node(), "cpu": cpu,
+            "cpus": os.cpu_count(), "affinity": sorted(os.sched_getaffinity(0)),
+            "loadavg_at_start": os.getloadavg(), "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
+            "repeats": a.repeats}
+
+
+def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick, prov=None) -> int:
     paper = lx.load_paper()
     rows = []
     ref_used: dict[str, Combo] = {}
@@ -365,6 +442,7 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> i
                 row[f"err_paper_{m}"] = v[m] - pv[m] if m in v and m in pv else math.nan
             row["err_ref_max_mm"] = scalar_error(v, refv, case) if d.get("ok") else math.nan
             row["err_paper_max_mm"] = scalar_error(v, pv, case) if d.get("ok") else math.nan
+            row["err_ref_run_max_mm"] = traj_error(d, done[(case, ref)], case) if d.get("ok") else math.nan
             rows.append(row)
     # Pareto front per scene over (wall time, error against the reference), reference excluded.
     for case in cases:
@@ -383,9 +461,10 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick) -> i
             w.writerow({k: (f"{v:.6g}" if isinstance(v, float) else v) for k, v in r.items()})
 
     figure(out, cases, rows)
-    markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick)
+    markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick, prov)
     print(f"wrote {out / 'accuracy.csv'}, {out / 'accuracy.png'}, {out / 'accuracy.md'}")
-    return 0
+    # Not 0 when a scene's intended reference did not run: its errors are then not measured.
+    return 0 if all(ref_used.get(c) == ref_combo for c in cases) else 1
 
 
 def figure(out, cases, rows) -> None:
@@ -424,17 +503,22 @@ def figure(out, cases, rows) -> None:
     plt.close(fig)
 
 
-def markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick) -> None:
+def markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick, prov=None) -> None:
     L = []
     L.append(f"# Error against run time ({'quick subset' if quick else 'full sweep'})\n")
     L.append("Generated by `scripts/report-accuracy" + (" --quick" if quick else "") + "`. Runs through the "
              "FMU with fmpy, one child process per run; wall = the child's simulate_fmu time of the "
-             "500 ms run (instantiate to terminate), peak RSS = the child's own ru_maxrss (includes "
+             "500 ms run (FMU extraction and model description parse to clean-up; one run, or the "
+             "median of --repeats), peak RSS = the child's own ru_maxrss (includes "
              "the Python interpreter with fmpy and numpy). Error columns: value − reference (mm, "
              "A in mm²); `max err` = largest |error| over Pu, Pl, W, H (and the jaw opening in "
              "experiment 3). `err est` = the largest local error estimate of an accepted internal "
              "step (`diagnostics.maxStepError`, mm; steps above `solver.maxStepError` are halved). "
-             "P = on the Pareto front of (wall, max err vs reference).\n")
+             "P = on the Pareto front of (wall, max err vs reference). `run err` = the largest "
+             "length error against the reference over the samples every 100 ms (the ramp included), "
+             "where `max err` is the value at 500 ms only.\n")
+    if prov:
+        L.append("Provenance: " + "; ".join(f"{k} `{v}`" for k, v in prov.items()) + "\n")
     for case in cases:
         if case not in ref_used:
             continue
@@ -443,21 +527,22 @@ def markdown(out, cases, rows, ref_combo, ref_used, conv_lines, skipped, quick) 
                                              "the finest combination that did is used)")
         L.append(f"\n## {case}: reference {ref.label}{note}\n")
         L.append("| combination | wall s | RSS MB | Newton its | sub | max\\|J−1\\| | pen mm | "
-                 "err est mm | Pu | Pl | W | H | A | jaw | max err vs ref | max err vs paper | P |")
-        L.append("|" + "---|" * 18)
+                 "err est mm | Pu | Pl | W | H | A | jaw | max err vs ref | run err vs ref | max err vs paper | P |")
+        L.append("|" + "---|" * 19)
         rr = [r for r in rows if r["case"] == case]
         rr.sort(key=lambda r: (r["wall_s"] if r["status"] == "ok" else math.inf))
         for r in rr:
             name = r["label"] + (" **(default)**" if r["is_default"] else "") + (" *(ref)*" if r["is_reference"] else "")
             if r["status"] != "ok":
-                L.append(f"| {name} | failed: {r['status'][:80]} |" + " |" * 16)
+                L.append(f"| {name} | failed: {r['status'][:80]} |" + " |" * 17)
                 continue
             vals = " | ".join(f"{fmt(r[m])} ({fmt(r['err_ref_' + m], '+.2g')})" if m != "jaw_opening" or SCENES[case] == 3
                               else "–" for m in ALL_METRICS)
             L.append(f"| {name} | {fmt(r['wall_s'])} | {fmt(r['peak_rss_mb'], '.0f')} | {r['newton_iterations']} | "
                      f"{r['substeps']} | {fmt(r['max_volume_change'])} | {fmt(r['max_penetration_mm'])} | "
                      f"{fmt(r['max_step_error_mm'])} | {vals} | "
-                     f"{fmt(r['err_ref_max_mm'])} | {fmt(r['err_paper_max_mm'])} | {'P' if r['pareto'] else ''} |")
+                     f"{fmt(r['err_ref_max_mm'])} | {fmt(r['err_ref_run_max_mm'])} | {fmt(r['err_paper_max_mm'])} | "
+                     f"{'P' if r['pareto'] else ''} |")
     if conv_lines:
         L.append("\n## Convergence: the two finest against the reference\n")
         if any(r != ref_combo for r in ref_used.values()):
