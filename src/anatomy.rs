@@ -548,14 +548,22 @@ impl AnatomyParams {
             return Err(AnatomyError {
                 parameter: "faceTop",
                 value: self.face_top_mm,
-                expected: format!("at least 4 OO rings + 2 mm = {} mm", rings + 2.0),
+                expected: format!(
+                    "at least 4 OO rings (ooRingWidth {} mm) + 2 mm = {} mm",
+                    self.oo_ring_width_mm,
+                    rings + 2.0
+                ),
             });
         }
         if self.face_bottom_mm < rings + 2.0 {
             return Err(AnatomyError {
                 parameter: "faceBottom",
                 value: self.face_bottom_mm,
-                expected: format!("at least 4 OO rings + 2 mm = {} mm", rings + 2.0),
+                expected: format!(
+                    "at least 4 OO rings (ooRingWidth {} mm) + 2 mm = {} mm",
+                    self.oo_ring_width_mm,
+                    rings + 2.0
+                ),
             });
         }
         if self.face_half_width_mm < 0.5 * self.mouth_width_mm + rings + 2.0 {
@@ -563,7 +571,8 @@ impl AnatomyParams {
                 parameter: "faceHalfWidth",
                 value: self.face_half_width_mm,
                 expected: format!(
-                    "at least half the mouth width + 4 OO rings + 2 mm = {} mm",
+                    "at least half the mouth width + 4 OO rings (ooRingWidth {} mm) + 2 mm = {} mm",
+                    self.oo_ring_width_mm,
                     0.5 * self.mouth_width_mm + rings + 2.0
                 ),
             });

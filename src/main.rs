@@ -548,6 +548,7 @@ fn mesh(args: &[String]) -> Result<(), String> {
     };
     let mut anatomy = AnatomyParams::default();
     anatomy_flags(args, &mut anatomy)?;
+    anatomy.validate().map_err(|e| e.to_string())?;
     println!("level | elements | nodes | min scaled Jacobian | median edge (mm)");
     for l in levels {
         let f = lipjaw::face::build_face(&anatomy, l).map_err(|e| e.to_string())?;
