@@ -187,7 +187,7 @@ impl JawProbe {
         let mut jac = vec![Vec3::zeros(); n];
         let mut hess = vec![Vec3::zeros(); n * n];
         let lower = body.map_point(q, &self.lower_incisor_rest, &mut jac, &mut hess);
-        (lower - self.lower_incisor_rest).norm() * 1e3
+        crate::jaw::mandible::signed_opening_mm(lower - self.lower_incisor_rest)
     }
 }
 

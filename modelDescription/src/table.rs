@@ -884,7 +884,7 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             Some("mm"),
             None,
-            "Jaw opening: travel of the lower mid-incisor point from occlusion (change of the upper-to-lower mid-incisor vector)",
+            "Jaw opening: travel of the lower mid-incisor point from occlusion (change of the upper-to-lower mid-incisor vector), negative when the lower incisor is above its occlusion height",
         ),
         Output::NewtonIterations => (
             "diagnostics.newtonIterations",

@@ -157,6 +157,13 @@ fn drot(c: f64, s: f64, d: &Vec3) -> Vec3 {
     Vec3::new(0.0, -s * d.y - c * d.z, c * d.y - s * d.z)
 }
 
+/// The jaw opening (mm) from the lower mid-incisor point's travel `d` (m) from occlusion: its
+/// length, negative when the point has risen above its occlusion height.
+pub fn signed_opening_mm(d: Vec3) -> f64 {
+    let mm = d.norm() * 1e3;
+    if d.y > 0.0 { -mm } else { mm }
+}
+
 impl Mandible {
     /// Builds the mandible for an anatomy.
     ///
@@ -275,8 +282,12 @@ impl Mandible {
     /// first shrinks as the jaw drops, so that measure read −1.0 mm at 2.4 mm of descent, 0 at
     /// 7 mm and "10 mm" only at 18.8 mm: experiment 3 lowered the jaw almost twice as far as
     /// its targets say.
+    ///
+    /// Signed ([`signed_opening_mm`]): negative when the lower incisor tip is above its
+    /// occlusion height (teeth pressed together, or a protruded jaw closed past occlusion), so
+    /// that a clenched jaw does not read as open.
     pub fn opening_mm(&self, q: &[f64]) -> f64 {
-        (self.lower_incisor_point(q) - self.lower_incisor_rest).norm() * 1e3
+        signed_opening_mm(self.lower_incisor_point(q) - self.lower_incisor_rest)
     }
     /// Upward penetration of the occlusal stop point past its occlusion height (m); positive
     /// means the teeth are pressed into each other.
@@ -469,5 +480,22 @@ impl RigidBodyDofs for Mandible {
         if let Ok(a) = <&[f64; 9]>::try_from(inputs) {
             self.set_activations(a);
         }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn the_opening_is_the_incisor_travel_signed_by_height() {
+        // Down 10 mm and forward 1 mm: open by the travel.
+        let down = signed_opening_mm(Vec3::new(0.0, -0.010, 0.001));
+        assert!((down - 101f64.sqrt()).abs() < 1e-12);
+        // Pressed 0.05 mm up and 0.07 mm back (a clench): closed past occlusion, negative.
+        let up = signed_opening_mm(Vec3::new(0.0, 0.000_05, -0.000_07));
+        assert!((up + (0.05f64.powi(2) + 0.07f64.powi(2)).sqrt()).abs() < 1e-12);
+        // At rest exactly 0, not −0.
+        assert_eq!(signed_opening_mm(Vec3::zeros()).to_bits(), 0.0f64.to_bits());
     }
 }
