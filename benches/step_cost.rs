@@ -196,7 +196,7 @@ fn main() {
         (MeshLevel::Default, 2.0, COMMUNICATION_STEP, 0),
         (MeshLevel::Coarse, 0.5, 0.025, 0),
         (MeshLevel::Coarse, 0.5, 0.02, 1),
-        (MeshLevel::Default, 0.5, 0.02, 1),
+        (MeshLevel::Default, 2.0, 0.02, 1),
     ] {
         let mut cfg = SimulationConfig {
             level,
@@ -216,8 +216,8 @@ fn main() {
         let m = median(&mut walls);
         println!(
             "\nwhole run, experiment 2 U3L2, level {}, 500 ms, {} ms steps, {augmentations} contact \
-             augmentation(s): median of {reps} = {m:.2} s (runs {all:.2?} s); {:.2}× real time; \
-             goal < {goal} s",
+             augmentation(s): median of {reps} = {m:.2} s (runs {all:.2?} s); wall / simulated \
+             time {:.2} (below 1: faster than real time); goal < {goal} s",
             level as usize,
             step * 1e3,
             m / case.duration
