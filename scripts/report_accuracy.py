@@ -216,7 +216,7 @@ def traj_error(d: dict, ref: dict, case: str) -> float:
     keys = list(LENGTH_METRICS) + (["jaw_opening"] if SCENES[case] == 3 else [])
     errs = [abs(x - y) for k in keys if k in a and k in b and len(a[k]) == len(b[k])
             for x, y in zip(a[k], b[k])]
-    return max(errs) if errs else math.nan
+    return max(errs) if errs and not any(math.isnan(e) for e in errs) else math.nan
 
 
 def run_child_rusage(fmu: str, case: str, combo: Combo, timeout_s: float) -> dict:
@@ -278,7 +278,9 @@ def pareto(points: list[tuple[float, float]]) -> list[bool]:
 def scalar_error(vals: dict, ref: dict, case: str) -> float:
     keys = list(LENGTH_METRICS) + (["jaw_opening"] if SCENES[case] == 3 else [])
     errs = [abs(vals[k] - ref[k]) for k in keys if k in vals and k in ref]
-    return max(errs) if errs else math.nan
+    # A NaN (a metric missing on one side) makes the error unknown; max() would keep or drop it
+    # depending on its position.
+    return max(errs) if errs and not any(math.isnan(e) for e in errs) else math.nan
 
 
 def fmt(x, spec=".3g") -> str:
