@@ -329,3 +329,35 @@ def paper_values(paper: dict, case: Case) -> dict[str, float]:
                 return out
         raise KeyError(case.name)
     raise KeyError(case.name)
+
+
+def provenance(fmu: str | os.PathLike, **extra) -> dict:
+    """What a report needs to be reproduced, taken when it starts: the command, the commit (and
+    whether the tree was dirty), the FMU's hash, the machine, the CPU affinity and the load."""
+    import hashlib
+    import platform
+    import subprocess
+    import sys
+
+    def git(*args):
+        try:
+            return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True,
+                                  timeout=10).stdout.strip()
+        except Exception:
+            return "?"
+    cpu = "?"
+    try:
+        with open("/proc/cpuinfo") as f:
+            cpu = next(ln.split(":", 1)[1].strip() for ln in f if ln.startswith("model name"))
+    except Exception:
+        pass
+    try:
+        fmu_sha = hashlib.sha256(pathlib.Path(fmu).read_bytes()).hexdigest()[:16]
+    except Exception:
+        fmu_sha = "?"
+    return {"command": " ".join(sys.argv), "commit": git("rev-parse", "--short", "HEAD"),
+            "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
+            "fmu": f"{fmu} (sha256 {fmu_sha})", "host": platform.node(), "cpu": cpu,
+            "cpus": os.cpu_count(), "affinity": sorted(os.sched_getaffinity(0)),
+            "loadavg_at_start": os.getloadavg(),
+            "started": _time.strftime("%Y-%m-%d %H:%M:%S %Z"), **extra}

@@ -309,6 +309,7 @@ def main() -> int:
         child(json.loads(a.child))
         return 0
 
+    prov = lx.provenance(a.fmu, repeats=a.repeats)
     combos, ref_combo, neighbours = quick_grid() if a.quick else full_grid()
     cases = [c for c in a.cases.split(",") if c]
     out = pathlib.Path(a.out or REPO / "target" / ("accuracy-quick" if a.quick else "accuracy"))
@@ -340,8 +341,10 @@ def main() -> int:
                     res["wall_runs"] = walls
                     res["wall_s"] = walls[len(walls) // 2] if len(walls) % 2 else 0.5 * (
                         walls[len(walls) // 2 - 1] + walls[len(walls) // 2])
-                    if any(r.get("final") != res.get("final") for r in reps[1:]):
-                        res["error_repeat"] = "repeats differ"
+                    # repr: NaN == NaN here, and -0.0 != 0.0 (bit-identical repeats are promised).
+                    if any(repr(r.get("final")) != repr(res.get("final")) for r in reps[1:]):
+                        res["ok"] = False
+                        res["error"] = "repeats differ (results must be identical)"
                 d = {"case": case, "combo": dataclasses.asdict(combo), **res}
                 done[(case, combo)] = d
                 log.write(json.dumps(d) + "\n")
@@ -349,40 +352,11 @@ def main() -> int:
                 status = "ok" if res.get("ok") else res.get("error", "failed")
                 print(f"  {case:6s} {combo.label:18s} {res.get('wall_s', math.nan):8.2f} s "
                       f"{res.get('peak_rss_mb', math.nan):6.0f} MB  {status}", flush=True)
-    prov = provenance(a)
     rc = report(out, cases, combos, ref_combo, neighbours, done, skipped, a.quick, prov)
     failed = [(c, k.label) for (c, k), d in done.items() if c in cases and not d.get("ok")]
     if failed:
         print(f"{len(failed)} run(s) failed: " + ", ".join(f"{c} {lab}" for c, lab in failed), file=sys.stderr)
     return rc
-
-
-def provenance(a) -> dict:
-    """What the report needs to be reproduced: command, commit, FMU, machine, affinity, load."""
-    import hashlib
-    import platform
-
-    def git(*args):
-        try:
-            return subprocess.run(["git", "-C", str(REPO), *args], capture_output=True, text=True,
-                                  timeout=10).stdout.strip()
-        except Exception:
-            return "?"
-    cpu = "?"
-    try:
-        cpu = next(ln.split(":", 1)[1].strip() for ln in open("/proc/cpuinfo") if ln.startswith("model name"))
-    except Exception:
-        pass
-    try:
-        fmu_sha = hashlib.sha256(pathlib.Path(a.fmu).read_bytes()).hexdigest()[:16]
-    except Exception:
-        fmu_sha = "?"
-    return {"command": " ".join(sys.argv), "commit": git("rev-parse", "--short", "HEAD"),
-            "dirty": bool(git("status", "--porcelain", "--untracked-files=no")),
-            "fmu": f"{a.fmu} (sha256 {fmu_sha})", "host": platform.node(), "cpu": cpu,
-            "cpus": os.cpu_count(), "affinity": sorted(os.sched_getaffinity(0)),
-            "loadavg_at_start": os.getloadavg(), "date": time.strftime("%Y-%m-%d %H:%M:%S %Z"),
-            "repeats": a.repeats}
 
 
 def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick, prov=None) -> int:

@@ -274,6 +274,7 @@ def main() -> int:
     import fmpy
     from harness import Fmu
 
+    prov = lx.provenance(a.fmu)
     out = pathlib.Path(a.out).resolve()  # the FMU is extracted under it and addressed by URI
     out.mkdir(parents=True, exist_ok=True)
     fmu_dir = out / "fmu"
@@ -336,6 +337,7 @@ def main() -> int:
          "(`diagnostics.maxStepError`, bounded by `solver.maxStepError`, default 0.2 mm); "
          "wall = the stepping loop (initialisation excluded); worst doStep = the longest single "
          "fmi2DoStep call (what a closed loop must fit into its communication step).\n",
+         "Provenance: " + "; ".join(f"{k} `{v}`" for k, v in prov.items()) + "\n",
          "| case | outcome | sub-steps | Newton its | internal steps | worst \\|J−1\\| | worst pen. mm | "
          "worst error est. mm | wall s | worst doStep ms | notes |",
          "|---|---|---|---|---|---|---|---|---|---|---|"]
