@@ -884,7 +884,7 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             Some("mm"),
             None,
-            "Jaw opening: travel of the lower mid-incisor point from occlusion (change of the upper-to-lower mid-incisor vector), negative when the lower incisor is above its occlusion height",
+            "Jaw opening: travel of the lower mid-incisor point from occlusion (change of the upper-to-lower mid-incisor vector); above its occlusion height, its horizontal travel less its rise (negative for a straight rise)",
         ),
         Output::NewtonIterations => (
             "diagnostics.newtonIterations",

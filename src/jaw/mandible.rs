@@ -157,11 +157,20 @@ fn drot(c: f64, s: f64, d: &Vec3) -> Vec3 {
     Vec3::new(0.0, -s * d.y - c * d.z, c * d.y - s * d.z)
 }
 
-/// The jaw opening (mm) from the lower mid-incisor point's travel `d` (m) from occlusion: its
-/// length, negative when the point has risen above its occlusion height.
+/// The jaw opening (mm) from the lower mid-incisor point's travel `d` (m) from occlusion. At or
+/// below its occlusion height it is the travel's length |d|; above it, the horizontal travel
+/// less the rise, √(d_x² + d_z²) − d_y, which is negative when the point has risen more than it
+/// has moved horizontally (teeth pressed together). Both branches give the horizontal travel at
+/// the occlusion height, so the output is continuous (a plain sign flip of |d| would jump by
+/// twice the horizontal travel there).
 pub fn signed_opening_mm(d: Vec3) -> f64 {
-    let mm = d.norm() * 1e3;
-    if d.y > 0.0 { -mm } else { mm }
+    let horizontal = (d.x * d.x + d.z * d.z).sqrt();
+    let mm = if d.y <= 0.0 {
+        d.norm()
+    } else {
+        horizontal - d.y
+    };
+    mm * 1e3
 }
 
 impl Mandible {
@@ -283,9 +292,8 @@ impl Mandible {
     /// 7 mm and "10 mm" only at 18.8 mm: experiment 3 lowered the jaw almost twice as far as
     /// its targets say.
     ///
-    /// Signed ([`signed_opening_mm`]): negative when the lower incisor tip is above its
-    /// occlusion height (teeth pressed together, or a protruded jaw closed past occlusion), so
-    /// that a clenched jaw does not read as open.
+    /// Signed and continuous ([`signed_opening_mm`]): above its occlusion height the incisor's
+    /// rise counts against its horizontal travel, so that a clenched jaw does not read as open.
     pub fn opening_mm(&self, q: &[f64]) -> f64 {
         signed_opening_mm(self.lower_incisor_point(q) - self.lower_incisor_rest)
     }
@@ -492,9 +500,14 @@ mod tests {
         // Down 10 mm and forward 1 mm: open by the travel.
         let down = signed_opening_mm(Vec3::new(0.0, -0.010, 0.001));
         assert!((down - 101f64.sqrt()).abs() < 1e-12);
-        // Pressed 0.05 mm up and 0.07 mm back (a clench): closed past occlusion, negative.
-        let up = signed_opening_mm(Vec3::new(0.0, 0.000_05, -0.000_07));
-        assert!((up + (0.05f64.powi(2) + 0.07f64.powi(2)).sqrt()).abs() < 1e-12);
+        // Pressed 0.05 mm straight up (a clench): negative.
+        let up = signed_opening_mm(Vec3::new(0.0, 0.000_05, 0.0));
+        assert!((up + 0.05).abs() < 1e-12);
+        // Continuous through the occlusion height with horizontal travel (0.07 mm back): just
+        // below and just above read the same, the horizontal travel.
+        let below = signed_opening_mm(Vec3::new(0.0, -1e-12, -0.000_07));
+        let above = signed_opening_mm(Vec3::new(0.0, 1e-12, -0.000_07));
+        assert!((below - 0.07).abs() < 1e-6 && (above - 0.07).abs() < 1e-6);
         // At rest exactly 0, not −0.
         assert_eq!(signed_opening_mm(Vec3::zeros()).to_bits(), 0.0f64.to_bits());
     }
