@@ -265,6 +265,10 @@ def main() -> int:
     ap.add_argument("--fmu", default=os.environ.get("LIPJAW_FMU", str(REPO / "target" / "fmu" / "LipJaw.fmu")))
     ap.add_argument("--timeout-s", type=float, default=600.0)
     ap.add_argument("--update", action="store_true", help="keep the rows of OUT/stability.csv not rerun")
+    ap.add_argument("--baseline", help="a stability.csv (e.g. docs/reports/stability.csv) whose "
+                    "outcomes this run must reproduce: a case whose outcome differs makes the "
+                    "exit status 1 (a regression check; the fixed GOOD_OUTCOMES cannot tell a "
+                    "newly refused or discarded case)")
     ap.add_argument("--child", help=argparse.SUPPRESS)
     a = ap.parse_args()
     if a.child:
@@ -355,7 +359,15 @@ def main() -> int:
     bad = [r["case"] for r in rows if r["outcome"] not in GOOD_OUTCOMES]
     if bad:
         print(f"{len(bad)} case(s) with another outcome: {', '.join(bad)}", file=sys.stderr)
-    return 1 if bad else 0
+    changed = []
+    if a.baseline:
+        with open(a.baseline, newline="") as f:
+            want = {r["case"]: r["outcome"] for r in csv.DictReader(f)}
+        changed = [(r["case"], want.get(r["case"], "(not in the baseline)"), r["outcome"])
+                   for r in rows if want.get(r["case"]) != r["outcome"]]
+        for case, was, now in changed:
+            print(f"outcome changed against {a.baseline}: {case}: {was} -> {now}", file=sys.stderr)
+    return 1 if bad or changed else 0
 
 
 if __name__ == "__main__":
