@@ -19,7 +19,7 @@ def _example() -> str:
     return text[begin:text.index("```", begin)]
 
 
-def test_readme_example_runs_cleanly_and_agrees_with_the_paper_run(fmu_file, paper_runs, level):
+def test_readme_example_runs_cleanly_and_agrees_with_the_paper_run(fmu_file, level, request):
     code = _example()
     assert '"target/fmu/LipJaw.fmu"' in code, "the example no longer names the FMU it builds"
     code = code.replace('"target/fmu/LipJaw.fmu"', repr(str(fmu_file)))
@@ -32,6 +32,7 @@ def test_readme_example_runs_cleanly_and_agrees_with_the_paper_run(fmu_file, pap
     assert t == 0.5
     if level != 1:
         return  # the example runs the FMU's default mesh level, 1
-    ref = paper_runs["U3L2"].final
+    # Only now the paper runs (the suite's shared fixture): below level 1 they are not needed.
+    ref = request.getfixturevalue("paper_runs")["U3L2"].final
     assert abs(pu - ref["Pu"]) < 0.18 and abs(pl - ref["Pl"]) < 0.18, (pu, pl, ref)
     assert abs(a - ref["A"]) < 2.0, (a, ref)
