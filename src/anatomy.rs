@@ -584,46 +584,46 @@ impl AnatomyParams {
                 expected: format!("at most the mouth width = {} mm", self.mouth_width_mm),
             });
         }
+        // The upper face's recession s·ramp(v) is capped at two heights (`upperAlveolarSetback`
+        // named, with the largest value allowed).
+        let s = self.upper_alveolar_setback_mm;
+        let cap = |v: f64, limit: f64, given: &str, what: &str| {
+            let ramp = self.upper_recession_ramp(v);
+            if s * ramp > limit {
+                return Err(AnatomyError {
+                    parameter: "upperAlveolarSetback",
+                    value: s,
+                    expected: format!(
+                        "at most {:.2} mm with this {given}: {what} would recede {:.2} mm there, \
+                         more than {limit:.2} mm",
+                        limit / ramp,
+                        s * ramp
+                    ),
+                });
+            }
+            Ok(())
+        };
         // The upper face's recession keeps its slope above the nose base out to the upper rim.
         // Its highest grid point lies at most faceTop + ooRingBow + restLipGap/2 above the
         // opening (on the midline, where the bow and the rest lens are largest). A steep
         // alveolar setback on a short upper lip under a tall patch would carry the deep surface
         // there behind the arch axis, where the columns cross and the elements invert; within
         // half the arch radius the rim's elements keep at least half their width.
-        let s = self.upper_alveolar_setback_mm;
-        let v_top = self.face_top_mm + self.oo_ring_bow_mm + 0.5 * self.rest_lip_gap_mm;
-        let ramp = self.upper_recession_ramp(v_top);
-        if s * ramp > 0.5 * self.arch_radius_mm {
-            return Err(AnatomyError {
-                parameter: "upperAlveolarSetback",
-                value: s,
-                expected: format!(
-                    "at most {:.2} mm with this faceTop, ooRingBow, restLipGap, upperLipHeight, \
-                     upperIncisorEdge and archRadius: the deep surface would recede {:.1} mm at \
-                     the upper rim, more than half the arch radius",
-                    0.5 * self.arch_radius_mm / ramp,
-                    s * ramp
-                ),
-            });
-        }
+        cap(
+            self.face_top_mm + self.oo_ring_bow_mm + 0.5 * self.rest_lip_gap_mm,
+            0.5 * self.arch_radius_mm,
+            "faceTop, ooRingBow, restLipGap, upperLipHeight, upperIncisorEdge and archRadius",
+            "the deep surface at the upper rim (half the arch radius at most)",
+        )?;
         // Over the overbite the upper incisors' labial face stays in front of the lower ones':
         // receded by more than the overjet there, it would lie behind them, and the lip resting
         // on it would start inside the lower incisors. Half the overjet keeps them apart.
-        let tip = self.upper_incisor_edge_mm + self.overbite_mm;
-        let ramp = self.upper_recession_ramp(tip);
-        if s * ramp > 0.5 * self.overjet_mm {
-            return Err(AnatomyError {
-                parameter: "upperAlveolarSetback",
-                value: s,
-                expected: format!(
-                    "at most {:.2} mm with this overjet, overbite, upperIncisorEdge and \
-                     upperLipHeight: the upper incisors' face would recede {:.2} mm at the lower \
-                     incisal edge, more than half the overjet",
-                    0.5 * self.overjet_mm / ramp,
-                    s * ramp
-                ),
-            });
-        }
+        cap(
+            self.upper_incisor_edge_mm + self.overbite_mm,
+            0.5 * self.overjet_mm,
+            "overjet, overbite, upperIncisorEdge and upperLipHeight",
+            "the upper incisors' face at the lower incisal edge (half the overjet at most)",
+        )?;
         // The deep attachments' edges need no check against the patch: an edge at or beyond the
         // rim (or within a quarter of an outer element of it) leaves only the rim attached.
         // The arch must not bend the face patch past 90° at its lateral rim.

@@ -471,13 +471,7 @@ def test_reset_then_rerun_equals_fresh_instance(fmu):
         a.initialize({lx.MESH_LEVEL_PARAM: 0})
         drive(a, RAMP, 0.0, 6)
         assert a.call("fmi2Reset") == OK
-        a.initialize({lx.MESH_LEVEL_PARAM: 0})
-        ha = drive(a, RAMP, 0.0, 6)
-    with Instance(fmu) as b:
-        b.initialize({lx.MESH_LEVEL_PARAM: 0})
-        hb = drive(b, RAMP, 0.0, 6)
-    assert all(same_bits(x, y) for x, y in zip(ha, hb))
-
+        _assert_reinitialised_like_fresh(fmu, a, "step complete")
 
 
 def _assert_reinitialised_like_fresh(fmu, a, whence: str) -> None:
