@@ -106,6 +106,15 @@ def cases(fmu_vars: dict) -> dict[str, dict]:
     C["openers=1+OO=1"] = {"params": {"scene.jaw": True},
                            "inputs": {**{s: _const(1.0) for s in lx.all_oo_inputs()},
                                       **{m: _const(1.0) for m in lx.JAW_OPENERS}}, "plan": [(0.005, 50)]}
+    # The same step and impulse inputs with the β damping on each element tangent's positive
+    # part (the full tangent, the default, is a negative damping where a stress makes it
+    # indefinite; README "Step inputs").
+    for name in ("allOO=1", "allOO+allJaw=1", "step0to1", "oneDoStep0.5s", "comm1e-5", "openers=1+OO=1"):
+        base = C[name]
+        note = base.get("note", "")
+        C[f"{name} dampingPositivePart"] = {
+            **base, "params": {**base["params"], "material.dampingPositivePart": True},
+            "note": (note + "; " if note else "") + "material.dampingPositivePart = true"}
     # Large internal steps (the accuracy sweep's coarse end), communication step = internal step.
     C["U3L2 step=50ms"] = {"params": {"solver.stepSize": 0.05}, "inputs": {s: _ramp(0.5) for s in U3L2},
                            "plan": [(0.05, 10)], "note": "paper ramp, 10 steps of 50 ms"}

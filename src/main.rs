@@ -11,7 +11,8 @@ use std::process::ExitCode;
 const USAGE: &str = "usage:
   lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--case NAME] [--json]
                    [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
-                   [--force-length] [--passive-unscaled] [--half-model|--full-model]
+                   [--force-length] [--passive-unscaled] [--damping-positive-part]
+                   [--half-model|--full-model]
                    [--comm-ms X] [--max-penetration-mm X] [--max-penetration-increase-mm X]
                    [--max-volume-change X] [--max-step-error-mm X] [--reuse-iterations N]
                    [--reuse-tolerance X] [--contact-iterations N] [--contact-augmentations N] [--volume-augmentations N]
@@ -116,7 +117,7 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
 /// `--max-step-error-mm X`, `--reuse-iterations N`, `--reuse-tolerance X`,
 /// `--contact-iterations N`, `--contact-augmentations N`, `--volume-augmentations N`, `--volume-tolerance X`, `--max-substep-depth N`,
 /// `--anatomy name=value`, `--bulk-modulus X`, `--force-length`, `--passive-unscaled`,
-/// `--half-model` (the symmetry-plane half model), `--full-model`.
+/// `--damping-positive-part`, `--half-model` (the symmetry-plane half model), `--full-model`.
 fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), String> {
     use lipjaw::config::IntegrationMode;
     if args.iter().any(|a| a == "--full-newton") {
@@ -162,6 +163,9 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     }
     if args.iter().any(|a| a == "--passive-unscaled") {
         cfg.materials.muscle.scale_passive_by_sigma_max = false;
+    }
+    if args.iter().any(|a| a == "--damping-positive-part") {
+        cfg.materials.damping_positive_part = true;
     }
     let tissue = &mut cfg.materials.tissue;
     tissue.bulk_modulus = parsed(args, "--bulk-modulus")?.unwrap_or(tissue.bulk_modulus);

@@ -97,6 +97,18 @@ pub struct MaterialParams {
     pub rayleigh_alpha: f64,
     /// Rayleigh stiffness-proportional damping β in s (reference 0.055).
     pub rayleigh_beta: f64,
+    /// Whether the β K damping takes each element tangent's positive semi-definite part K⁺
+    /// (true) instead of the full tangent K (false, the default: MODEL.md's "K the tangent
+    /// stiffness", as the reference's code assembles it).
+    ///
+    /// The tangent is indefinite where a stress softens the tissue: a constant active Cauchy
+    /// stress along the OO's fibre has a negative axial tangent (the fibre's force grows as it
+    /// shortens and its cross-section widens), and squeezed tissue's pressure does the same.
+    /// There β K is a negative damping. A slow ramp never excites those modes; a step of the
+    /// activation from rest does, and no halving of the step gets below the instability.
+    /// β K⁺ (`crate::fem::spectral`) never adds energy and leaves every stiffening mode as it
+    /// was (see the README, "Step inputs").
+    pub damping_positive_part: bool,
 }
 
 impl Default for MaterialParams {
@@ -107,6 +119,7 @@ impl Default for MaterialParams {
             density: 1040.0,
             rayleigh_alpha: 19.0,
             rayleigh_beta: 0.055,
+            damping_positive_part: false,
         }
     }
 }

@@ -478,6 +478,7 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
     spec.density = mat.density;
     spec.rayleigh_alpha = mat.rayleigh_alpha;
     spec.rayleigh_beta = mat.rayleigh_beta;
+    spec.damping_positive_part = mat.damping_positive_part;
     spec.constraints = constraints;
     spec.bodies = bodies;
     spec.contributors = contributors;

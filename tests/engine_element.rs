@@ -291,3 +291,50 @@ fn inverted_element_is_reported_with_its_gauss_point() {
     ));
     let _ = gauss_points();
 }
+
+/// Smallest and largest eigenvalue of a 24×24 element tangent.
+fn tangent_spectrum(tangent: &[f64; 576]) -> (f64, f64) {
+    let k = nalgebra::DMatrix::from_row_slice(24, 24, tangent);
+    let eig = nalgebra::SymmetricEigen::new(k).eigenvalues;
+    (eig.min(), eig.max())
+}
+
+#[test]
+fn active_fibre_stress_makes_the_element_tangent_indefinite() {
+    // Why `MaterialParams::damping_positive_part` exists. A constant active Cauchy stress
+    // along the fibre has a negative axial tangent (shortening widens the incompressible fibre,
+    // so its force grows), and at the reference's σmax = 100 kPa it outweighs the tissue's shear
+    // stiffness (c10 = 2.5 kPa): the element's tangent at rest has a negative eigenvalue at
+    // activation 1, and β K with that tangent is a negative damping. At activation 0 the
+    // tangent is positive semi-definite (six zero rigid modes).
+    let x0: [Vec3; 8] = std::array::from_fn(|a| {
+        let c = HEX_NODE_COORDS[a];
+        Vec3::new(2e-3 * c[0], 2e-3 * c[1], 2e-3 * c[2])
+    });
+    let geom = ElementGeometry::new(&x0).unwrap();
+    let tissue = TissueMaterial::default();
+    let law = MuscleMaterial::default();
+    let spectrum = |activation: f64| {
+        let fibre = FibreState {
+            law: &law,
+            a0: Vec3::x(),
+            activation,
+        };
+        let mut out = ElementOutput::default();
+        evaluate(&geom, &x0, &tissue, Some(&fibre), 0.0, true, &mut out).unwrap();
+        tangent_spectrum(&out.tangent)
+    };
+    let (passive_min, passive_max) = spectrum(0.0);
+    assert!(
+        passive_min >= -1e-9 * passive_max,
+        "passive tangent not positive semi-definite: {passive_min} (max {passive_max})"
+    );
+    let (active_min, active_max) = spectrum(1.0);
+    eprintln!(
+        "element tangent at rest: activation 0 [{passive_min:.3e}, {passive_max:.3e}], activation 1 [{active_min:.3e}, {active_max:.3e}] N/m"
+    );
+    assert!(
+        active_min < -1e-3 * active_max,
+        "the active tangent is no longer indefinite: {active_min} (max {active_max})"
+    );
+}

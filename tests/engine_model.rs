@@ -121,6 +121,11 @@ fn coupled_model(mass: MassKind) -> Model {
 }
 
 fn coupled_model_b(mass: MassKind, beta: f64) -> Model {
+    coupled_model_damping(mass, beta, false)
+}
+
+/// `damping_positive_part`: whether the β term's K⁰ is each element tangent's positive part.
+fn coupled_model_damping(mass: MassKind, beta: f64, damping_positive_part: bool) -> Model {
     let mut spec = block_spec([3, 2, 2]);
     // An extra node belonging to no element, attached to the body (a rigid-surface node).
     spec.mesh.nodes.push(Vec3::new(0.012, -0.002, 0.001));
@@ -157,6 +162,7 @@ fn coupled_model_b(mass: MassKind, beta: f64) -> Model {
     spec.n_activations = 3;
     spec.rayleigh_alpha = 19.0;
     spec.rayleigh_beta = beta;
+    spec.damping_positive_part = damping_positive_part;
     spec.gravity = Vec3::new(0.0, -9.81, 0.0);
     spec.settings.mass = mass;
     let mut m = Model::new(spec).unwrap();
@@ -229,6 +235,41 @@ fn coupled_rigid_body_tangent_matches_finite_differences_dynamic() {
         let mut m = coupled_model(mass);
         check_tangent(&mut m, Regime::Dynamic { h: 0.005 });
     }
+}
+
+#[test]
+fn positive_part_damping_keeps_the_tangent_exact_and_changes_the_damping() {
+    // With K⁰ the positive part of each element's tangent the backward-Euler Jacobian is still
+    // exact (the system matrix keeps the full tangent), and the damping force differs from the
+    // full tangent's once the muscles' stress makes an element tangent indefinite.
+    for mass in [MassKind::Lumped, MassKind::Consistent] {
+        let mut m = coupled_model_damping(mass, 0.055, true);
+        check_tangent(&mut m, Regime::Dynamic { h: 0.005 });
+    }
+    let step = |positive_part: bool, activation: f64| -> Vec<Vec3> {
+        let mut m = coupled_model_damping(MassKind::Lumped, 0.055, positive_part);
+        for i in 0..3 {
+            m.set_activation(i, activation).unwrap();
+        }
+        for _ in 0..4 {
+            m.step(0.005).unwrap();
+        }
+        m.positions().to_vec()
+    };
+    let moved = |activation: f64| {
+        step(false, activation)
+            .iter()
+            .zip(&step(true, activation))
+            .map(|(a, b)| (a - b).norm())
+            .fold(0.0, f64::max)
+    };
+    // The muscles' stress matters most, but gravity's pressure alone already makes some
+    // element tangents indefinite.
+    let (active, idle) = (moved(1.0), moved(0.0));
+    eprintln!(
+        "positive-part damping moves the nodes by {active:.3e} m (activation 1), {idle:.3e} m (0)"
+    );
+    assert!(active > 10.0 * idle && idle > 0.0, "{active} m, {idle} m");
 }
 
 #[test]

@@ -329,6 +329,8 @@ pub enum Parameter {
     RayleighAlpha,
     /// `material.rayleighBeta`.
     RayleighBeta,
+    /// `material.dampingPositivePart`.
+    DampingPositivePart,
     /// `solver.stepSize`.
     StepSize,
     /// `solver.fullNewton`.
@@ -369,7 +371,7 @@ impl Parameter {
         Parameter::SceneLipTeethContact,
     ];
     /// Material block (3200 + position).
-    pub const MATERIAL: [Parameter; 15] = [
+    pub const MATERIAL: [Parameter; 16] = [
         Parameter::C10,
         Parameter::C01,
         Parameter::C11,
@@ -385,6 +387,7 @@ impl Parameter {
         Parameter::ForceLength,
         Parameter::RayleighAlpha,
         Parameter::RayleighBeta,
+        Parameter::DampingPositivePart,
     ];
     /// Solver block (3300 + position).
     pub const SOLVER: [Parameter; 15] = [
@@ -432,6 +435,7 @@ impl Parameter {
             Parameter::ForceLength => B(m.force_length),
             Parameter::RayleighAlpha => R(c.materials.rayleigh_alpha),
             Parameter::RayleighBeta => R(c.materials.rayleigh_beta),
+            Parameter::DampingPositivePart => B(c.materials.damping_positive_part),
             Parameter::StepSize => R(c.solver.step_size),
             Parameter::FullNewton => B(c.solver.mode == IntegrationMode::FullNewton),
             Parameter::Tolerance => R(c.solver.tolerance),
@@ -500,6 +504,7 @@ impl Parameter {
             Parameter::ForceLength => m.force_length = b,
             Parameter::RayleighAlpha => c.materials.rayleigh_alpha = r,
             Parameter::RayleighBeta => c.materials.rayleigh_beta = r,
+            Parameter::DampingPositivePart => c.materials.damping_positive_part = b,
             Parameter::StepSize => c.solver.step_size = r,
             Parameter::FullNewton => {
                 c.solver.mode = if b {
@@ -1116,6 +1121,10 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some(0.0),
             None,
             "Rayleigh stiffness-proportional damping beta",
+        ),
+        Parameter::DampingPositivePart => flag(
+            "material.dampingPositivePart",
+            "Rayleigh beta term with each element tangent's positive semi-definite part (never a negative damping: carries step inputs; about 2.5x the step cost) instead of the full tangent",
         ),
         Parameter::StepSize => info(
             "solver.stepSize",

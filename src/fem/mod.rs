@@ -8,6 +8,7 @@ pub mod hex8;
 pub mod integrate;
 pub mod linsolve;
 pub mod model;
+pub mod spectral;
 pub use error::{ModelError, RejectionCause, StepError};
 pub use model::{
     ElementMaterial, ElementMuscle, Model, ModelSpec, ModelState, NodeConstraint, Regime,

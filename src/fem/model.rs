@@ -86,6 +86,9 @@ pub struct ModelSpec {
     pub rayleigh_alpha: f64,
     /// Rayleigh stiffness-proportional damping β (s).
     pub rayleigh_beta: f64,
+    /// Whether the β term takes each element tangent's positive semi-definite part instead of
+    /// the full tangent (see `MaterialParams::damping_positive_part`).
+    pub damping_positive_part: bool,
     /// Gravity (m/s²), acting on the lumped nodal masses.
     pub gravity: Vec3,
     /// One constraint per node.
@@ -112,6 +115,7 @@ impl ModelSpec {
             density: 1040.0,
             rayleigh_alpha: 0.0,
             rayleigh_beta: 0.0,
+            damping_positive_part: false,
             gravity: Vec3::zeros(),
             constraints: vec![NodeConstraint::Free; nn],
             bodies: Vec::new(),
@@ -289,6 +293,7 @@ pub struct Model {
     pub(crate) density: f64,
     pub(crate) alpha: f64,
     pub(crate) beta: f64,
+    pub(crate) damping_positive_part: bool,
     pub(crate) gravity: Vec3,
     pub(crate) settings: SolverSettings,
     pub(crate) map: DofMap,
@@ -365,6 +370,7 @@ impl Model {
             density,
             rayleigh_alpha,
             rayleigh_beta,
+            damping_positive_part,
             gravity,
             constraints,
             bodies,
@@ -704,6 +710,7 @@ impl Model {
             density,
             alpha: rayleigh_alpha,
             beta: rayleigh_beta,
+            damping_positive_part,
             gravity,
             settings,
             map,
@@ -1221,6 +1228,41 @@ impl Model {
         })
     }
 
+    /// Adds element `e`'s 24×24 tangent to the damping's K⁰ (`damping`) or to the system matrix.
+    fn scatter_tangent(&mut self, e: usize, tangent: &[f64; 576], damping: bool) {
+        let target: &mut [f64] = if damping {
+            &mut self.kvals
+        } else {
+            &mut self.values
+        };
+        if self.elem_fast[e] {
+            let slots = &self.elem_slots[self.elem_slot_start[e]..];
+            let mut k = 0;
+            for p in 0..24 {
+                for qq in p..24 {
+                    let s = slots[k];
+                    k += 1;
+                    if s != NONE {
+                        target[s as usize] += tangent[p * 24 + qq];
+                    }
+                }
+            }
+        } else {
+            let el = self.elements[e];
+            for a in 0..8 {
+                for b in 0..8 {
+                    let mut h = Mat3::zeros();
+                    for i in 0..3 {
+                        for j in 0..3 {
+                            h[(i, j)] = tangent[(3 * a + i) * 24 + 3 * b + j];
+                        }
+                    }
+                    self.map.scatter_block(target, el[a], el[b], &h);
+                }
+            }
+        }
+    }
+
     /// Assembles the nodal forces, the reduced residual and (when `want_matrix`) the reduced
     /// matrix at the current positions `x` and coordinates `q`.
     ///
@@ -1292,58 +1334,36 @@ impl Model {
                 } else {
                     0.0
                 };
-                let target: &mut [f64] = if capture {
-                    &mut self.kvals
-                } else {
-                    &mut self.values
-                };
-                if self.elem_fast[e] {
-                    let slots = &self.elem_slots[self.elem_slot_start[e]..];
-                    let mut k = 0;
-                    for p in 0..24 {
-                        for qq in p..24 {
-                            let s = slots[k];
-                            k += 1;
-                            if s != NONE {
-                                target[s as usize] += out.tangent[p * 24 + qq];
+                match capture && self.damping_positive_part {
+                    true => match super::spectral::positive_part(&out.tangent) {
+                        // The damping's K⁰ takes the tangent's positive semi-definite part; the
+                        // system matrix still takes the full tangent: K⁰ enters it as
+                        // (1 + β/h) K⁰ below, so the negative part goes in directly.
+                        Some(positive) => {
+                            let mut negative = out.tangent;
+                            for (n, p) in negative.iter_mut().zip(positive.iter()) {
+                                *n -= p;
                             }
+                            self.scatter_tangent(e, &positive, true);
+                            self.scatter_tangent(e, &negative, false);
                         }
-                    }
-                } else {
-                    for a in 0..8 {
-                        for b in 0..8 {
-                            let mut h = Mat3::zeros();
-                            for i in 0..3 {
-                                for j in 0..3 {
-                                    h[(i, j)] = out.tangent[(3 * a + i) * 24 + 3 * b + j];
-                                }
-                            }
-                            self.map.scatter_block(target, el[a], el[b], &h);
-                        }
-                    }
+                        None => self.scatter_tangent(e, &out.tangent, true),
+                    },
+                    false => self.scatter_tangent(e, &out.tangent, capture),
                 }
                 if cm != 0.0 {
+                    // The consistent mass as a 24×24 block: cm·m_ab on the diagonal of each
+                    // 3×3 node block.
                     let m = &self.consistent_mass[e];
-                    if self.elem_fast[e] {
-                        let slots = &self.elem_slots[self.elem_slot_start[e]..];
-                        let mut k = 0;
-                        for p in 0..24 {
-                            for qq in p..24 {
-                                let s = slots[k];
-                                k += 1;
-                                if s != NONE && p % 3 == qq % 3 {
-                                    self.values[s as usize] += cm * m[(p / 3) * 8 + qq / 3];
-                                }
-                            }
-                        }
-                    } else {
-                        for a in 0..8 {
-                            for b in 0..8 {
-                                let hm = Mat3::identity() * (cm * m[a * 8 + b]);
-                                self.map.scatter_block(&mut self.values, el[a], el[b], &hm);
+                    let mut mass = [0.0; 576];
+                    for a in 0..8 {
+                        for b in 0..8 {
+                            for i in 0..3 {
+                                mass[(3 * a + i) * 24 + 3 * b + i] = cm * m[a * 8 + b];
                             }
                         }
                     }
+                    self.scatter_tangent(e, &mass, false);
                 }
             }
         }

@@ -97,6 +97,46 @@ def test_one_do_step_of_the_whole_run(fmu, level):
                 assert d >= math.floor(lx.DURATION / h_int - 1e-9), f"{d} internal steps of at most {h_int}s"
 
 
+POSITIVE_PART = "material.dampingPositivePart"
+
+
+def _run_step_input(fmu, sets, positive_part: bool, n: int = 30) -> list[int]:
+    """Coarse level: ``sets`` switched 0 -> 1 at t = 10 ms, ``n`` communication steps (stops
+    at the first discard). Returns the statuses."""
+    statuses = []
+    with Instance(fmu) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0, POSITIVE_PART: positive_part})
+        for k in range(n):
+            if k == 2:
+                _set_all(inst, sets, 1.0)
+            statuses.append(_step_or_discard(inst, k * H, H))
+            if statuses[-1] == DISCARD:
+                break
+        if statuses[-1] == OK:
+            outs = inst.outputs()
+            assert outs[lx.METRIC_OUTPUTS["Pu"]] > 1.0 and outs[lx.METRIC_OUTPUTS["Pl"]] > 1.0, outs
+            assert outs["diagnostics.maxVolumeChange"] < 0.1, outs
+    return statuses
+
+
+def test_positive_part_damping_is_off_by_default(fmu):
+    var = fmu.vars[POSITIVE_PART]
+    assert var.type == "Boolean" and var.causality == "parameter" and var.variability == "fixed"
+    assert var.start in ("false", False), var.start
+
+
+@pytest.mark.parametrize("which", ["U3L2", "all-OO"])
+def test_positive_part_damping_carries_a_step_input(fmu, which):
+    """With the full tangent (the default) β K is a negative damping where the active stress
+    makes the tangent indefinite, and a 0 -> 1 step is refused (cleanly); with each element
+    tangent's positive part the same step completes (README "Step inputs")."""
+    sets = lx.upper_lower_all_layers(3, 2) if which == "U3L2" else lx.all_oo_inputs()
+    full = _run_step_input(fmu, sets, False)
+    assert full[-1] == DISCARD, "the full tangent now carries the step: the scenario tests nothing"
+    positive = _run_step_input(fmu, sets, True)
+    assert positive == [OK] * len(positive) and len(positive) == 30, positive
+
+
 @pytest.mark.parametrize("jaw", [False, True], ids=["all-OO", "all-OO-and-jaw-muscles"])
 def test_every_muscle_at_full_activation(fmu, level, jaw):
     with Instance(fmu) as inst:
