@@ -2,8 +2,11 @@
 //! communication steps of H seconds; prints "Ok <internal steps> <halvings>" or where it failed.
 //! Session 12 compared the contact iteration with plain rejection on every set with it.
 //!
+//! Session 15 ran it again with the damping on each element tangent's positive part.
+//!
 //! usage: `cargo run --release --example step_input_probe -- LEVEL upper.D3 H [N]`; environment:
-//! ITER (`solver.contact_iterations`, default 1).
+//! ITER (`solver.contact_iterations`, default 1), POSITIVE_PART (set:
+//! `material.dampingPositivePart = true`).
 use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::scene::OoSet;
 use lipjaw::simulation::Simulation;
@@ -18,6 +21,7 @@ fn main() {
     cfg.solver.contact_iterations = std::env::var("ITER")
         .map(|s| s.parse().unwrap())
         .unwrap_or(cfg.solver.contact_iterations);
+    cfg.materials.damping_positive_part = std::env::var("POSITIVE_PART").is_ok();
     let mut sim = Simulation::new(cfg).unwrap();
     let set = OoSet::all()
         .into_iter()

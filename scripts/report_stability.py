@@ -106,10 +106,21 @@ def cases(fmu_vars: dict) -> dict[str, dict]:
     C["openers=1+OO=1"] = {"params": {"scene.jaw": True},
                            "inputs": {**{s: _const(1.0) for s in lx.all_oo_inputs()},
                                       **{m: _const(1.0) for m in lx.JAW_OPENERS}}, "plan": [(0.005, 50)]}
+    # The jaw opened by the openers (ramp to 0.25 over 300 ms: 27.6 mm at 400 ms), then the openers
+    # off and the closers stepped on: the jaw slams shut (more than 1 m/s at level 0).
+    closers = [m for m in lx.JAW_MUSCLES if m not in lx.JAW_OPENERS + ("jaw.superiorLateralPterygoid",)]
+    for level in (0.05, 1.0):
+        C[f"closerStep{level:g}"] = {
+            "params": {"scene.jaw": True},
+            "inputs": {**{m: [(0.0, 0.0), (0.3, 0.25), (0.4, 0.25), (0.4, 0.0)] for m in lx.JAW_OPENERS},
+                       **{m: [(0.0, 0.0), (0.4, 0.0), (0.4, level)] for m in closers}},
+            "plan": [(0.01, 80)],
+            "note": f"openers 0 -> 0.25 over 300 ms, off at 400 ms; closers 0 -> {level:g} at 400 ms; 10 ms steps"}
     # The same step and impulse inputs with the β damping on each element tangent's positive
     # part (the full tangent, the default, is a negative damping where a stress makes it
     # indefinite; README "Step inputs").
-    for name in ("allOO=1", "allOO+allJaw=1", "step0to1", "oneDoStep0.5s", "comm1e-5", "openers=1+OO=1"):
+    for name in ("allOO=1", "allOO+allJaw=1", "step0to1", "oneDoStep0.5s", "comm1e-5", "openers=1+OO=1",
+                 "closerStep0.05", "closerStep1"):
         base = C[name]
         note = base.get("note", "")
         C[f"{name} dampingPositivePart"] = {

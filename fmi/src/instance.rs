@@ -8,6 +8,7 @@
 //! ExitInitializationMode) also moves the instance to [`State::Error`].
 
 use crate::sequence::{Call, State};
+use lipjaw::scene::OoSet;
 use lipjaw::simulation::{SimState, Simulation, StepStats};
 use lipjaw_model_description::{
     Binding, Causality, LOG_CATEGORIES, ModelTable, Value, VarType, config_from_values, model,
@@ -715,9 +716,21 @@ impl Instance {
             Err(f) => f.reason,
         };
         self.state = State::StepFailed;
+        // With an active OO and the full tangent in the damping, the likeliest cause is an
+        // activation that stepped (README, "Step inputs"): say what carries it.
+        let hint = match self.sim.as_ref() {
+            Some(sim)
+                if !sim.config().materials.damping_positive_part
+                    && OoSet::all().into_iter().any(|s| sim.oo_activation(s) > 0.0) =>
+            {
+                ". If an OO activation stepped: material.dampingPositivePart = true carries \
+                 step inputs (the damping's stiffness without its negative modes)"
+            }
+            _ => "",
+        };
         // Always logged: a discard without its reason is useless to the user.
         let msg = format!(
-            "fmi2DoStep: step from {t} by {h} discarded ({reason}); state rolled back to t = {t}"
+            "fmi2DoStep: step from {t} by {h} discarded ({reason}); state rolled back to t = {t}{hint}"
         );
         if let Some(l) = self.logger.as_mut() {
             l(

@@ -1124,7 +1124,7 @@ fn param_info(p: Parameter) -> ParamInfo {
         ),
         Parameter::DampingPositivePart => flag(
             "material.dampingPositivePart",
-            "Rayleigh beta term with each element tangent's positive semi-definite part (never a negative damping: carries step inputs; about 2.5x the step cost) instead of the full tangent",
+            "Rayleigh beta term with each element tangent's positive semi-definite part (never a negative damping: carries step inputs; about 2-3x the step cost) instead of the full tangent",
         ),
         Parameter::StepSize => info(
             "solver.stepSize",

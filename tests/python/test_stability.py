@@ -100,9 +100,9 @@ def test_one_do_step_of_the_whole_run(fmu, level):
 POSITIVE_PART = "material.dampingPositivePart"
 
 
-def _run_step_input(fmu, sets, positive_part: bool, n: int = 30) -> list[int]:
+def _run_step_input(fmu, sets, positive_part: bool, n: int = 30) -> tuple[list[int], str]:
     """Coarse level: ``sets`` switched 0 -> 1 at t = 10 ms, ``n`` communication steps (stops
-    at the first discard). Returns the statuses."""
+    at the first discard). Returns the statuses and the log."""
     statuses = []
     with Instance(fmu) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0, POSITIVE_PART: positive_part})
@@ -116,7 +116,8 @@ def _run_step_input(fmu, sets, positive_part: bool, n: int = 30) -> list[int]:
             outs = inst.outputs()
             assert outs[lx.METRIC_OUTPUTS["Pu"]] > 1.0 and outs[lx.METRIC_OUTPUTS["Pl"]] > 1.0, outs
             assert outs["diagnostics.maxVolumeChange"] < 0.1, outs
-    return statuses
+        log = inst.log_text()
+    return statuses, log
 
 
 def test_positive_part_damping_is_off_by_default(fmu):
@@ -131,10 +132,12 @@ def test_positive_part_damping_carries_a_step_input(fmu, which):
     makes the tangent indefinite, and a 0 -> 1 step is refused (cleanly); with each element
     tangent's positive part the same step completes (README "Step inputs")."""
     sets = lx.upper_lower_all_layers(3, 2) if which == "U3L2" else lx.all_oo_inputs()
-    full = _run_step_input(fmu, sets, False)
+    full, log = _run_step_input(fmu, sets, False)
     assert full[-1] == DISCARD, "the full tangent now carries the step: the scenario tests nothing"
-    positive = _run_step_input(fmu, sets, True)
-    assert positive == [OK] * len(positive) and len(positive) == 30, positive
+    # The discard's message names the option that carries the step.
+    assert f"{POSITIVE_PART} = true" in log, log
+    positive, log = _run_step_input(fmu, sets, True)
+    assert positive == [OK] * len(positive) and len(positive) == 30, (positive, log)
 
 
 @pytest.mark.parametrize("jaw", [False, True], ids=["all-OO", "all-OO-and-jaw-muscles"])
