@@ -8,7 +8,7 @@
 //! ExitInitializationMode) also moves the instance to [`State::Error`].
 
 use crate::sequence::{Call, State};
-use lipjaw::scene::OoSet;
+use lipjaw::scene::{JawMuscle, OoSet};
 use lipjaw::simulation::{SimState, Simulation, StepStats};
 use lipjaw_model_description::{
     Binding, Causality, LOG_CATEGORIES, ModelTable, Value, VarType, config_from_values, model,
@@ -716,15 +716,18 @@ impl Instance {
             Err(f) => f.reason,
         };
         self.state = State::StepFailed;
-        // With an active OO and the full tangent in the damping, the likeliest cause is an
+        // With an active muscle and the full tangent in the damping, the likeliest cause is an
         // activation that stepped (README, "Step inputs"): say what carries it.
         let hint = match self.sim.as_ref() {
             Some(sim)
                 if !sim.config().materials.damping_positive_part
-                    && OoSet::all().into_iter().any(|s| sim.oo_activation(s) > 0.0) =>
+                    && (OoSet::all().into_iter().any(|s| sim.oo_activation(s) > 0.0)
+                        || JawMuscle::ALL
+                            .into_iter()
+                            .any(|m| sim.jaw_activation(m) > 0.0)) =>
             {
-                ". If an OO activation stepped: material.dampingPositivePart = true carries \
-                 step inputs (the damping's stiffness without its negative modes)"
+                ". If an activation stepped: material.dampingPositivePart = true carries step \
+                 inputs (the damping's stiffness without its negative modes)"
             }
             _ => "",
         };
