@@ -120,7 +120,7 @@ def cases(fmu_vars: dict) -> dict[str, dict]:
     # part (the full tangent, the default, is a negative damping where a stress makes it
     # indefinite; README "Step inputs").
     for name in ("allOO=1", "allOO+allJaw=1", "step0to1", "oneDoStep0.5s", "comm1e-5", "openers=1+OO=1",
-                 "closerStep0.05", "closerStep1"):
+                 "closerStep0.05", "closerStep1", "bulkModulus=1e+08"):
         base = C[name]
         note = base.get("note", "")
         C[f"{name} dampingPositivePart"] = {

@@ -1334,22 +1334,23 @@ impl Model {
                 } else {
                     0.0
                 };
-                match capture && self.damping_positive_part {
-                    true => match super::spectral::positive_part(&out.tangent) {
-                        // The damping's K⁰ takes the tangent's positive semi-definite part; the
-                        // system matrix still takes the full tangent: K⁰ enters it as
-                        // (1 + β/h) K⁰ below, so the negative part goes in directly.
-                        Some(positive) => {
-                            let mut negative = out.tangent;
-                            for (n, p) in negative.iter_mut().zip(positive.iter()) {
-                                *n -= p;
-                            }
-                            self.scatter_tangent(e, &positive, true);
-                            self.scatter_tangent(e, &negative, false);
-                        }
-                        None => self.scatter_tangent(e, &out.tangent, true),
-                    },
-                    false => self.scatter_tangent(e, &out.tangent, capture),
+                let positive = if capture && self.damping_positive_part {
+                    super::spectral::positive_part(&out.tangent)
+                } else {
+                    None
+                };
+                if let Some(positive) = positive {
+                    // The damping's K⁰ takes the tangent's positive semi-definite part. The
+                    // system matrix still takes the full tangent: K⁰ enters it as (1 + β/h) K⁰
+                    // below, so the negative part goes in directly.
+                    let mut negative = out.tangent;
+                    for (n, p) in negative.iter_mut().zip(positive.iter()) {
+                        *n -= p;
+                    }
+                    self.scatter_tangent(e, &positive, true);
+                    self.scatter_tangent(e, &negative, false);
+                } else {
+                    self.scatter_tangent(e, &out.tangent, capture);
                 }
                 if cm != 0.0 {
                     // The consistent mass as a 24×24 block: cm·m_ab on the diagonal of each
