@@ -101,13 +101,13 @@ pub struct MaterialParams {
     /// (true) instead of the full tangent K (false, the default: MODEL.md's "K the tangent
     /// stiffness", as the reference's code assembles it).
     ///
-    /// The tangent is indefinite where a stress softens the tissue: a constant active Cauchy
-    /// stress along the OO's fibre has a negative axial tangent (the fibre's force grows as it
-    /// shortens and its cross-section widens), and squeezed tissue's pressure does the same.
-    /// There β K is a negative damping. A slow ramp never excites those modes; a step of the
-    /// activation from rest does, and no halving of the step gets below the instability.
-    /// β K⁺ (`crate::fem::spectral`) never adds energy and leaves every stiffening mode as it
-    /// was (see the README, "Step inputs").
+    /// The tangent is indefinite where a stress softens the tissue. The OO's active term acts on
+    /// the isochoric fibre stretch, so its stress compresses the tissue across the fibre by a
+    /// third of the fibre stress, and the initial-stress stiffness of that compression is
+    /// negative; squeezed tissue's pressure does the same. There β K is a negative damping. A
+    /// slow ramp never excites those modes; a step of the activation from rest does, and no
+    /// halving of the step gets below the instability. β K⁺ (`crate::fem::spectral`) never adds
+    /// energy, and no mode is damped less than with K (see the README, "Step inputs").
     pub damping_positive_part: bool,
 }
 

@@ -292,24 +292,32 @@ fn inverted_element_is_reported_with_its_gauss_point() {
     let _ = gauss_points();
 }
 
-/// Smallest and largest eigenvalue of a 24×24 element tangent.
-fn tangent_spectrum(tangent: &[f64; 576]) -> (f64, f64) {
+/// Smallest and largest eigenvalue of a 24×24 element tangent, and the smallest's eigenvector.
+fn tangent_spectrum(tangent: &[f64; 576]) -> (f64, f64, nalgebra::DVector<f64>) {
     let k = nalgebra::DMatrix::from_row_slice(24, 24, tangent);
-    let eig = nalgebra::SymmetricEigen::new(k).eigenvalues;
-    (eig.min(), eig.max())
+    let eig = nalgebra::SymmetricEigen::new(k);
+    let j = eig.eigenvalues.imin();
+    (
+        eig.eigenvalues[j],
+        eig.eigenvalues.max(),
+        eig.eigenvectors.column(j).into_owned(),
+    )
 }
 
 #[test]
 fn active_fibre_stress_makes_the_element_tangent_indefinite() {
-    // Why `MaterialParams::damping_positive_part` exists. A constant active Cauchy stress
-    // along the fibre has a negative axial tangent (shortening widens the incompressible fibre,
-    // so its force grows), and at the reference's σmax = 100 kPa it outweighs the tissue's shear
-    // stiffness (c10 = 2.5 kPa): the element's tangent at rest has a negative eigenvalue at
-    // activation 1, and β K with that tangent is a negative damping. At activation 0 the
-    // tangent is positive semi-definite (six zero rigid modes).
+    // Why `MaterialParams::damping_positive_part` exists. The active term a·σmax·(λ̄ − 1) acts on
+    // the isochoric stretch, so besides the tension along the fibre its stress compresses the
+    // tissue across it by a third of the fibre stress, and the initial-stress stiffness of that
+    // compression is negative. On a 4 mm cube at rest with the fibre along x, at activation 1
+    // the tangent's smallest eigenvalue is −σmax·h/3 (h = 2 mm, the half-width), a rotation
+    // about the fibre axis, and it outweighs the tissue's shear stiffness (c10 = 2.5 kPa): βK
+    // with that tangent is a negative damping. At activation 0 the tangent is positive
+    // semi-definite (six zero rigid-body modes).
+    let h = 2e-3;
     let x0: [Vec3; 8] = std::array::from_fn(|a| {
         let c = HEX_NODE_COORDS[a];
-        Vec3::new(2e-3 * c[0], 2e-3 * c[1], 2e-3 * c[2])
+        Vec3::new(h * c[0], h * c[1], h * c[2])
     });
     let geom = ElementGeometry::new(&x0).unwrap();
     let tissue = TissueMaterial::default();
@@ -324,17 +332,23 @@ fn active_fibre_stress_makes_the_element_tangent_indefinite() {
         evaluate(&geom, &x0, &tissue, Some(&fibre), 0.0, true, &mut out).unwrap();
         tangent_spectrum(&out.tangent)
     };
-    let (passive_min, passive_max) = spectrum(0.0);
+    let (passive_min, passive_max, _) = spectrum(0.0);
     assert!(
         passive_min >= -1e-9 * passive_max,
         "passive tangent not positive semi-definite: {passive_min} (max {passive_max})"
     );
-    let (active_min, active_max) = spectrum(1.0);
+    let (active_min, active_max, mode) = spectrum(1.0);
     eprintln!(
         "element tangent at rest: activation 0 [{passive_min:.3e}, {passive_max:.3e}], activation 1 [{active_min:.3e}, {active_max:.3e}] N/m"
     );
+    let expected = -law.sigma_max * h / 3.0;
     assert!(
-        active_min < -1e-3 * active_max,
-        "the active tangent is no longer indefinite: {active_min} (max {active_max})"
+        (active_min - expected).abs() <= 1e-3 * expected.abs(),
+        "smallest eigenvalue {active_min} N/m, expected −σmax·h/3 = {expected}"
     );
+    // The mode is the linearised rotation about the fibre axis: u = (0, z, −y) at the nodes.
+    let rotation =
+        nalgebra::DVector::from_iterator(24, x0.iter().flat_map(|p| [0.0, p.z, -p.y])).normalize();
+    let overlap = mode.dot(&rotation).abs();
+    assert!(overlap > 0.999, "mode overlaps the rotation by {overlap}");
 }

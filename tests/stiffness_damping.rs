@@ -2,8 +2,9 @@
 //! (`MaterialParams::damping_positive_part`).
 //!
 //! With the full tangent (the default, MODEL.md's and the reference's) the β K damping is
-//! negative in the modes where a stress makes the tangent indefinite: the OO's active stress
-//! (`tests/engine_element.rs`) and the pressure of squeezed tissue. A slow ramp never excites
+//! negative in the modes where a stress makes the tangent indefinite: the transverse
+//! compression of the OO's isochoric active stress (`tests/engine_element.rs`) and the pressure
+//! of squeezed tissue. A slow ramp never excites
 //! them; an activation switched from 0 to 1 does, and no halving of the step gets below the
 //! instability: the step is refused. With each element tangent's positive part the same inputs
 //! complete.
@@ -61,10 +62,15 @@ fn check_step_input(name: &str, all: bool, max_volume_change: f64) {
             .as_ref()
             .map(|r| (r.metrics, r.substeps, r.max_penetration_mm))
     );
-    assert!(
-        full.is_err(),
-        "{name}: the full tangent's damping now carries the step input: the scenario tests nothing"
-    );
+    match &full {
+        Err(e) => assert!(
+            e.starts_with("step failed"),
+            "{name}: not a step failure: {e}"
+        ),
+        Ok(_) => panic!(
+            "{name}: the full tangent's damping now carries the step input: the scenario tests nothing"
+        ),
+    }
     let r = positive.expect("the step input completes with the positive-part damping");
     check_plausible(&r, max_volume_change);
 }

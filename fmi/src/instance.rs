@@ -721,13 +721,15 @@ impl Instance {
         let hint = match self.sim.as_ref() {
             Some(sim)
                 if !sim.config().materials.damping_positive_part
+                    && sim.config().materials.rayleigh_beta > 0.0
                     && (OoSet::all().into_iter().any(|s| sim.oo_activation(s) > 0.0)
                         || JawMuscle::ALL
                             .into_iter()
                             .any(|m| sim.jaw_activation(m) > 0.0)) =>
             {
                 ". If an activation stepped: material.dampingPositivePart = true carries step \
-                 inputs (the damping's stiffness without its negative modes)"
+                 inputs (the damping's stiffness without its negative modes; a fixed \
+                 parameter: set it before initialisation)"
             }
             _ => "",
         };

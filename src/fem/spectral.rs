@@ -2,8 +2,9 @@
 //! (`MaterialParams::damping_positive_part`).
 //!
 //! An element's tangent is indefinite wherever a stress softens it: the orbicularis oris's
-//! active fibre stress (a constant Cauchy stress along the fibre has a negative axial tangent)
-//! and the pressure of strongly squeezed tissue. Stiffness-proportional damping β K with such a
+//! active fibre stress (its isochoric part compresses the tissue across the fibre by a third of
+//! the fibre stress, and the initial-stress stiffness of that compression is negative) and the
+//! pressure of squeezed tissue. Stiffness-proportional damping β K with such a
 //! K is a negative damping in those modes. The spectral projection K⁺ = Σ max(λᵢ, 0) vᵢ vᵢᵀ is
 //! the nearest positive semi-definite matrix (in the Frobenius norm), so β K⁺ never adds energy
 //! and leaves every stiffening mode as it was.
@@ -30,17 +31,18 @@ pub fn positive_part(k: &[f64; 576]) -> Option<[f64; 576]> {
     if Cholesky::new(shifted).is_some() {
         return None;
     }
+    // K⁺ = K − Σ_{λ<0} λ v vᵀ: the negative eigenvalues are few (about seven in the face).
     let eig = SymmetricEigen::new(m);
-    let mut out = [0.0; 576];
+    let mut out = *k;
     for (j, &lambda) in eig.eigenvalues.iter().enumerate() {
-        if lambda <= 0.0 {
+        if lambda >= 0.0 {
             continue;
         }
         let v = eig.eigenvectors.column(j);
         for r in 0..24 {
             let lv = lambda * v[r];
             for c in 0..24 {
-                out[r * 24 + c] += lv * v[c];
+                out[r * 24 + c] -= lv * v[c];
             }
         }
     }
@@ -75,6 +77,17 @@ mod tests {
         }
         assert!(positive_part(&with_spectrum(&lambda)).is_none());
         assert!(positive_part(&[0.0; 576]).is_none());
+    }
+
+    #[test]
+    fn a_small_negative_eigenvalue_is_projected() {
+        // Far below round-off but far above the test's shift: the definiteness test must see it.
+        let mut lambda = [0.0; 24];
+        for (i, l) in lambda.iter_mut().enumerate().skip(6) {
+            *l = 1.0 + i as f64;
+        }
+        lambda[0] = -1e-7 * 23.0;
+        assert!(positive_part(&with_spectrum(&lambda)).is_some());
     }
 
     #[test]
