@@ -263,6 +263,14 @@ def run_case(fmu: str | os.PathLike, case: Case, level: int | None, extra_start:
     return CaseRun(case, level, wall, final, last, history)
 
 
+def default_level(fmu: str | os.PathLike) -> int:
+    """The FMU's start value of ``mesh.level`` (the default level)."""
+    import fmpy
+
+    md = fmpy.read_model_description(str(fmu))
+    return int(next(v.start for v in md.modelVariables if v.name == MESH_LEVEL_PARAM))
+
+
 def _run_one(args):
     fmu, case, level = args
     return run_case(fmu, case, level)
@@ -273,10 +281,13 @@ def run_cases(fmu: str | os.PathLike, cases: list[Case], level: int | None, jobs
     """Runs independent cases in ``jobs`` processes (each process loads its own FMU instance).
 
     ``progress(i, n, run)`` is called as runs finish. Results come back in ``cases`` order.
+    ``level`` None runs (and records) the FMU's default level.
     """
     import concurrent.futures
     import multiprocessing
 
+    if level is None:
+        level = default_level(fmu)
     args = [(str(fmu), c, level) for c in cases]
     out: list[CaseRun | None] = [None] * len(cases)
     if jobs <= 1:
