@@ -72,19 +72,23 @@ class Combo:
     #: default, has none. Every run takes the default contact iteration
     #: (``solver.contactIterations`` = 1, session 12) before any pass.
     aug: int = 0
+    #: ``material.dampingPositivePart``: β K on each element tangent's positive semi-definite
+    #: part (session 15, opt-in); False, the default, damps with the full tangent.
+    positive: bool = False
 
     @property
     def label(self) -> str:
         s = f"L{self.level} {self.step_ms:g}ms "
         s += "LI" if self.mode == "LI" else f"N{self.tol:.0e}"
         s += f" R{self.reuse_tol:.0e}" if self.reuse_tol else ""
-        return s + (f" A{self.aug}" if self.aug else "")
+        s += f" A{self.aug}" if self.aug else ""
+        return s + (" K+" if self.positive else "")
 
     def fineness(self) -> tuple:
         """Sort key: larger is finer (level, then smaller step, then Newton, then tighter tol,
         then direct solves before reused factorisations, then fewer contact augmentations)."""
         return (self.level, -self.step_ms, self.mode == "N", -self.tol if self.mode == "N" else 0.0,
-                self.reuse_tol == 0.0, -self.reuse_tol, -self.aug)
+                self.reuse_tol == 0.0, -self.reuse_tol, -self.aug, not self.positive)
 
     def start_values(self) -> dict:
         return {
@@ -94,11 +98,12 @@ class Combo:
             "solver.reuseIterations": REUSE_ITERATIONS if self.reuse_tol else 0,
             "solver.reuseTolerance": self.reuse_tol or 1e-8,
             "solver.contactAugmentations": self.aug,
+            "material.dampingPositivePart": self.positive,
         }
 
     def is_default(self) -> bool:
-        return ((self.level, self.step_ms, self.mode, self.reuse_tol, self.aug)
-                == (DEFAULT["level"], DEFAULT["step_ms"], DEFAULT["mode"], 0.0, 0))
+        return ((self.level, self.step_ms, self.mode, self.reuse_tol, self.aug, self.positive)
+                == (DEFAULT["level"], DEFAULT["step_ms"], DEFAULT["mode"], 0.0, 0, False))
 
 
 STEPS = (1.0, 2.5, 5.0, 10.0, 25.0, 50.0)
@@ -136,6 +141,10 @@ def full_grid() -> tuple[list[Combo], Combo, list[Combo]]:
         for s in (10.0, 20.0, 25.0):
             c.add(Combo(lev, s, "LI", 1e-6, aug=1))
     c.add(Combo(2, 20.0, "LI", 1e-6, aug=1))
+    # The positive-part damping (opt-in, for step inputs) on the two cheap levels.
+    for lev in (0, 1):
+        for s in (5.0, 10.0, 25.0, 50.0):
+            c.add(Combo(lev, s, "LI", 1e-6, positive=True))
     ref = Combo(3, 2.5, "LI", 1e-6)
     neighbours = [Combo(2, 2.5, "LI", 1e-6), Combo(3, 5.0, "LI", 1e-6)]
     c.update([ref, *neighbours])
@@ -148,6 +157,7 @@ def quick_grid() -> tuple[list[Combo], Combo, list[Combo]]:
     c += [Combo(0, 5.0, "N", 1e-6), Combo(1, 5.0, "LI", 1e-6), Combo(1, 25.0, "LI", 1e-6)]
     c += [Combo(DEFAULT["level"], DEFAULT["step_ms"], "LI", 1e-6)]  # the library default
     c += [Combo(lev, 20.0, "LI", 1e-6, aug=1) for lev in (0, 1)]
+    c += [Combo(0, 10.0, "LI", 1e-6, positive=True)]
     ref = Combo(1, 2.5, "N", 1e-8)
     neighbours = [Combo(0, 2.5, "N", 1e-8), Combo(1, 5.0, "N", 1e-8)]
     return sorted(set(c + [ref, *neighbours]), key=Combo.fineness), ref, neighbours
@@ -380,6 +390,7 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick, prov
             # use the two finest runs that differ from it in one factor (level, step or solver).
             def one_off(c):
                 return sum([c.level != ref.level, c.step_ms != ref.step_ms, c.aug != ref.aug,
+                            c.positive != ref.positive,
                             (c.mode, c.tol if c.mode == "N" else 0) != (ref.mode, ref.tol if ref.mode == "N" else 0)]) == 1
             near = sorted((c for c in ok if c != ref and one_off(c)), key=Combo.fineness)[-2:]
         for n in near:
@@ -400,6 +411,7 @@ def report(out, cases, combos, ref_combo, neighbours, done, skipped, quick, prov
             row = {"case": case, "level": c.level, "step_ms": c.step_ms, "mode": c.mode,
                    "tolerance": c.tol if c.mode == "N" else "",
                    "reuse_tolerance": c.reuse_tol or "", "contact_augmentations": c.aug,
+                   "damping_positive_part": c.positive,
                    "label": c.label,
                    "status": "ok" if d.get("ok") else d.get("error", "failed"),
                    "wall_s": d.get("wall_s", math.nan), "process_s": d.get("process_s", math.nan),
@@ -456,7 +468,8 @@ def figure(out, cases, rows) -> None:
         rr = [r for r in rows if r["case"] == case and r["status"] == "ok" and not r["is_reference"]]
         for r in rr:
             e = max(r["err_ref_max_mm"], floor)
-            col = "tab:red" if r["mode"] == "N" else ("tab:green" if r.get("contact_augmentations") else "tab:blue")
+            col = ("tab:red" if r["mode"] == "N" else "tab:purple" if r.get("damping_positive_part")
+                   else "tab:green" if r.get("contact_augmentations") else "tab:blue")
             ax.loglog(r["wall_s"], e, markers[r["level"]], color=col, mfc="none" if not r["pareto"] else col,
                       ms=8 if r["is_default"] else 6)
             ax.annotate(r["label"], (r["wall_s"], e), fontsize=6, xytext=(3, 3), textcoords="offset points")
@@ -470,7 +483,7 @@ def figure(out, cases, rows) -> None:
                           label="default (L1 10 ms LI)", zorder=5)
         ax.set_xlabel("wall time of the 500 ms run (s)")
         ax.set_ylabel("max |error| vs reference over lengths (mm)")
-        ax.set_title(f"{case}: o L0, s L1, ^ L2, D L3; blue LI, green LI + 1 contact pass, red Newton",
+        ax.set_title(f"{case}: o L0, s L1, ^ L2, D L3; blue LI, green LI + 1 contact pass, purple LI K+, red Newton",
                      fontsize=9)
         ax.grid(True, which="both", alpha=0.3)
         ax.legend(fontsize=7)
