@@ -83,13 +83,16 @@ def test_a_sustained_closure_holds_the_lips_closed_without_chatter(fmu_file):
 
 def test_without_a_rate_limit_the_closure_needs_the_positive_part_damping(fmu_file):
     """The same closure with the command free to jump (ki = 1 /(mm²·s) against an area of about
-    60 mm²: u = 0.6 after the first 10 ms). With the default damping the first step is refused
+    60 mm²: u ≈ 0.6 for the first 10 ms step). With the default damping that step is refused
     (the negative damping of the indefinite tangent, README "Step inputs"); with
     material.dampingPositivePart the loop runs and closes the lips (measured, session 15:
     A = 0 at 1.5 s, 12 halvings in 162 internal steps)."""
     loop = _example()
-    run = lambda params: loop.run(fmu_file, [(1.2, 0.0)], level=0, comm=0.01, ki=1.0, lips=loop.ALL_OO,
-                                  jaw_mm=10.0, kj=0.15, params=params)
+
+    def run(params):
+        return loop.run(fmu_file, [(1.2, 0.0)], level=0, comm=0.01, ki=1.0, lips=loop.ALL_OO,
+                        jaw_mm=10.0, kj=0.15, params=params)
+
     assert run({}).status != "ok", "the default damping now carries the jump: the scenario tests nothing"
     r = run({"material.dampingPositivePart": True})
     assert r.status == "ok", r.status
