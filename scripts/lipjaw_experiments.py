@@ -226,13 +226,16 @@ def run_case(fmu: str | os.PathLike, case: Case, level: int | None, extra_start:
              comm_step: float = COMM_STEP) -> CaseRun:
     """Runs one case through the FMU with ``fmpy.simulate_fmu`` as the paper's protocol.
 
-    ``fmu`` is the .fmu file or an extracted directory. Returns the final metrics and the history
-    of every output at every communication point.
+    ``fmu`` is the .fmu file or an extracted directory; ``level`` None runs (and records) the
+    FMU's default level. Returns the final metrics and the history of every output at every
+    communication point.
     """
     import fmpy
     import numpy as np
 
     md = fmpy.read_model_description(str(fmu))
+    if level is None:
+        level = default_level(md)
     outputs = available_outputs(md)
     start = case.start_values(level)
     if extra_start:
@@ -263,11 +266,8 @@ def run_case(fmu: str | os.PathLike, case: Case, level: int | None, extra_start:
     return CaseRun(case, level, wall, final, last, history)
 
 
-def default_level(fmu: str | os.PathLike) -> int:
-    """The FMU's start value of ``mesh.level`` (the default level)."""
-    import fmpy
-
-    md = fmpy.read_model_description(str(fmu))
+def default_level(md) -> int:
+    """The start value of ``mesh.level`` (the default level) in a model description."""
     return int(next(v.start for v in md.modelVariables if v.name == MESH_LEVEL_PARAM))
 
 
@@ -281,13 +281,9 @@ def run_cases(fmu: str | os.PathLike, cases: list[Case], level: int | None, jobs
     """Runs independent cases in ``jobs`` processes (each process loads its own FMU instance).
 
     ``progress(i, n, run)`` is called as runs finish. Results come back in ``cases`` order.
-    ``level`` None runs (and records) the FMU's default level.
     """
     import concurrent.futures
     import multiprocessing
-
-    if level is None:
-        level = default_level(fmu)
     args = [(str(fmu), c, level) for c in cases]
     out: list[CaseRun | None] = [None] * len(cases)
     if jobs <= 1:

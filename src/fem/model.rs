@@ -1230,6 +1230,17 @@ impl Model {
 
     /// Adds element `e`'s 24×24 tangent to the damping's K⁰ (`damping`) or to the system matrix.
     fn scatter_tangent(&mut self, e: usize, tangent: &[f64; 576], damping: bool) {
+        self.scatter_element(e, damping, |p, q| Some(tangent[p * 24 + q]));
+    }
+
+    /// Adds the 24×24 element matrix whose entry (p, q) is `entry(p, q)` (None: a structural
+    /// zero, skipped) to the damping's K⁰ (`damping`) or to the system matrix.
+    fn scatter_element(
+        &mut self,
+        e: usize,
+        damping: bool,
+        entry: impl Fn(usize, usize) -> Option<f64>,
+    ) {
         let target: &mut [f64] = if damping {
             &mut self.kvals
         } else {
@@ -1242,8 +1253,10 @@ impl Model {
                 for qq in p..24 {
                     let s = slots[k];
                     k += 1;
-                    if s != NONE {
-                        target[s as usize] += tangent[p * 24 + qq];
+                    if s != NONE
+                        && let Some(v) = entry(p, qq)
+                    {
+                        target[s as usize] += v;
                     }
                 }
             }
@@ -1251,12 +1264,7 @@ impl Model {
             let el = self.elements[e];
             for a in 0..8 {
                 for b in 0..8 {
-                    let mut h = Mat3::zeros();
-                    for i in 0..3 {
-                        for j in 0..3 {
-                            h[(i, j)] = tangent[(3 * a + i) * 24 + 3 * b + j];
-                        }
-                    }
+                    let h = Mat3::from_fn(|i, j| entry(3 * a + i, 3 * b + j).unwrap_or(0.0));
                     self.map.scatter_block(target, el[a], el[b], &h);
                 }
             }
@@ -1353,18 +1361,11 @@ impl Model {
                     self.scatter_tangent(e, &out.tangent, capture);
                 }
                 if cm != 0.0 {
-                    // The consistent mass as a 24×24 block: cm·m_ab on the diagonal of each
-                    // 3×3 node block.
-                    let m = &self.consistent_mass[e];
-                    let mut mass = [0.0; 576];
-                    for a in 0..8 {
-                        for b in 0..8 {
-                            for i in 0..3 {
-                                mass[(3 * a + i) * 24 + 3 * b + i] = cm * m[a * 8 + b];
-                            }
-                        }
-                    }
-                    self.scatter_tangent(e, &mass, false);
+                    // The consistent mass: cm·m_ab on the diagonal of each 3×3 node block.
+                    let m = self.consistent_mass[e];
+                    self.scatter_element(e, false, |p, q| {
+                        (p % 3 == q % 3).then(|| cm * m[(p / 3) * 8 + q / 3])
+                    });
                 }
             }
         }
