@@ -118,10 +118,11 @@ pub struct SolverSettings {
     /// deepens a contact point by more than `max_penetration_increase`) updates the contact
     /// multipliers at its end positions and is solved again from the step's
     /// start (Uzawa passes of the augmented Lagrangian) before the step is rejected and halved.
-    /// Default 0 (plain rejection): with 4 passes a 0→1 step input on the full model completes
-    /// (`tests/step_acceptance.rs`), but on the half model with 25–50 ms steps the passes let
-    /// states with |J − 1| up to 1.1 through (`scripts/report-accuracy --quick`, measured), so
-    /// they are opt-in.
+    /// Default 0 (plain rejection): with 4 passes a 0→1 step input on the full model completed
+    /// until session 17, with the lips more than 0.4 mm inside each other; with the interior
+    /// lip–lip contact it is refused either way (`tests/step_acceptance.rs`). On the half model
+    /// with 25–50 ms steps the passes let states with |J − 1| up to 1.1 through
+    /// (`scripts/report-accuracy --quick`, measured), so they are opt-in.
     pub contact_augmentations: usize,
     /// Largest element volume change |V/V₀ − 1| an accepted step may end with (a step beyond it
     /// is rejected and halved like one that inverts an element). Default 0.5: normal runs stay

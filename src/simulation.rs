@@ -5,8 +5,10 @@
 
 use crate::Vec3;
 use crate::config::SimulationConfig;
+use crate::contact::audit::LipSides;
 use crate::contact::{
-    ContactParams, Overlap, PairedNodeContact, PenetrationAudit, TeethContact, TeethRange,
+    ContactParams, InteriorContact, Overlap, PairedNodeContact, PenetrationAudit, TeethContact,
+    TeethRange,
 };
 use crate::face::{FaceModel, NodeRole, build_face_part};
 use crate::fem::{
@@ -286,6 +288,62 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
     Ok(())
 }
 
+/// How close (m, at rest) an exterior node of one lip must be to the other lip's exterior nodes
+/// to be kept out of the other lip's volume by [`InteriorContact`]: the margins, the skin and
+/// mucosa next to the opening and the mouth corners.
+const INTERIOR_SLAVE_REACH: f64 = 4e-3;
+
+/// Each lip's exterior nodes near the other lip, kept out of its volume ([`InteriorContact`]):
+/// upper nodes in the lower lip, lower nodes in the upper lip.
+pub fn lip_interior_contacts(face: &FaceModel, cp: ContactParams) -> Vec<InteriorContact> {
+    let rest = &face.mesh.nodes;
+    let sides = LipSides::of(face);
+    let mut area = vec![0.0; rest.len()];
+    let mut on_side = [vec![false; rest.len()], vec![false; rest.len()]];
+    for (s, quads) in sides.exterior.iter().enumerate() {
+        for q in quads {
+            let ar = 0.5
+                * (rest[q[2]] - rest[q[0]])
+                    .cross(&(rest[q[3]] - rest[q[1]]))
+                    .norm();
+            for &n in q {
+                area[n] += ar / 4.0;
+                on_side[s][n] = true;
+            }
+        }
+    }
+    let r2 = INTERIOR_SLAVE_REACH * INTERIOR_SLAVE_REACH;
+    (0..2)
+        .map(|a| {
+            let b = 1 - a;
+            let others: Vec<usize> = (0..rest.len()).filter(|&n| on_side[b][n]).collect();
+            let slaves: Vec<usize> = (0..rest.len())
+                .filter(|&n| {
+                    on_side[a][n]
+                        && face.node_role[n] == NodeRole::Free
+                        && others
+                            .iter()
+                            .any(|&m| m != n && (rest[m] - rest[n]).norm_squared() <= r2)
+                })
+                .collect();
+            let areas: Vec<f64> = slaves.iter().map(|&n| area[n]).collect();
+            let elements = sides.side[b]
+                .iter()
+                .map(|&e| face.mesh.elements[e])
+                .collect();
+            InteriorContact::new(
+                ["lip-into-lower-lip", "lip-into-upper-lip"][a],
+                slaves,
+                &areas,
+                elements,
+                sides.exterior[b].clone(),
+                rest,
+                cp,
+            )
+        })
+        .collect()
+}
+
 /// The lip–teeth contacts of a scene: one skull-fixed surface with the jaw at rest; with a
 /// dynamic jaw the skull-fixed upper incisors and the lower incisors that move with the mandible.
 pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) -> Vec<TeethContact> {
@@ -475,6 +533,20 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
         contributors.push(Box::new(PairedNodeContact::new(
             "lip-lip", pairs, &areas, lips,
         )));
+        // The interior contact: the default penalty keeps every audited overlap of experiments
+        // 1–3 within 0.04 mm (level 1); the lip pairs' ten times stiffer one (0.03 mm) made the
+        // full model's own asymmetry grow 13-fold (U3L2 with straight, backed lips,
+        // `tests/half_model.rs`). Its pattern holds the quads next to each slave's rest
+        // position only (centres within 3 mm: the quads about a margin node's partner): with
+        // 10 mm the factorisation took 25 % longer (S2, `stages_s.factorize`), the runs unchanged
+        // to 1e-13 mm.
+        let interior = ContactParams {
+            pair_radius: 3e-3,
+            ..cp
+        };
+        for c in lip_interior_contacts(&face, interior) {
+            contributors.push(Box::new(c));
+        }
     }
 
     let mut spec = ModelSpec::new(face.mesh.clone(), ElementMaterial::default());

@@ -5,24 +5,9 @@
 use lipjaw::Mat3;
 use lipjaw::Vec3;
 use lipjaw::contact::{ContactParams, Footprint, SlidingMarginContact};
-use lipjaw::fem::{ForceContributor, GradientSink};
-use std::collections::HashMap;
-
-/// Gradient and Hessian blocks written by a contributor.
-#[derive(Default)]
-struct Collect {
-    g: HashMap<usize, Vec3>,
-    h: HashMap<(usize, usize), Mat3>,
-}
-
-impl GradientSink for Collect {
-    fn add_gradient(&mut self, node: usize, g: Vec3) {
-        *self.g.entry(node).or_insert_with(Vec3::zeros) += g;
-    }
-    fn add_hessian(&mut self, i: usize, j: usize, h: &Mat3) {
-        *self.h.entry((i, j)).or_insert_with(Mat3::zeros) += h;
-    }
-}
+use lipjaw::fem::ForceContributor;
+mod contact_common;
+use contact_common::SparseSink;
 
 const H: f64 = 2e-3;
 
@@ -63,8 +48,8 @@ fn contact(x: &[Vec3], quads: &[[usize; 4]]) -> SlidingMarginContact {
     )
 }
 
-fn energy_and_sink(c: &mut SlidingMarginContact, x: &[Vec3]) -> (f64, Collect) {
-    let mut s = Collect::default();
+fn energy_and_sink(c: &mut SlidingMarginContact, x: &[Vec3]) -> (f64, SparseSink) {
+    let mut s = SparseSink::default();
     let e = c.add_contributions(x, &mut s);
     (e, s)
 }

@@ -107,11 +107,10 @@ fn experiments_1_and_2_reproduce_the_findings_or_report_the_disagreement() {
             r.max_overlap.lip_teeth_beyond_rest_mm
         );
     }
-    // The lips against each other, audited: the margin node pairs hold their own gaps within
-    // 0.05 mm, but where the lips touch beyond the rest lens they slide past each other and the
-    // pairs shear: S2 overlaps by 0.40 mm, D1 and M2 by 0.11 and 0.10 mm, just over the issue's
-    // 0.1 mm (README "Limitations"). Asserted with margins, so that the known disagreement
-    // shows both when it grows and when it goes.
+    // The lips against each other, audited in the deformed mesh: the 0.1 mm. Beyond the
+    // rest lens the single rings slide the lips past each other and the margin node pairs
+    // shear; without the interior contact S2 overlapped by 0.40 mm, D1 and M2 by 0.11 and
+    // 0.10 mm (session 16). With it every run stays within 0.03 mm at level 1 (session 17).
     for r in r1.iter().chain(&r2) {
         eprintln!(
             "{:5} audited overlap: lip-lip {:.3} mm, teeth {:.3} mm ({:.3} beyond rest)",
@@ -121,14 +120,7 @@ fn experiments_1_and_2_reproduce_the_findings_or_report_the_disagreement() {
             r.max_overlap.lip_teeth_beyond_rest_mm
         );
         let o = r.max_overlap.lip_lip_mm;
-        if r.name == "S2" {
-            assert!(
-                o > 0.3,
-                "S2's lips overlap by {o:.3} mm, no longer the known 0.40"
-            );
-        } else {
-            assert!(o < 0.15, "{}: the lips overlap by {o:.3} mm", r.name);
-        }
+        assert!(o <= 0.1, "{}: the lips overlap by {o:.3} mm", r.name);
     }
     let mut all: Vec<Finding> = findings::experiment1(&named(&r1));
     all.extend(findings::experiment2(&named(&r2), &named(&r1)));

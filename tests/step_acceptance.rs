@@ -149,8 +149,8 @@ fn a_non_positive_bound_is_refused_by_name() {
 
 /// Bound of the step-input scenario: 0.4 mm (the increase bound is off in it). At the default
 /// 0.5 mm, plain rejection completed the input after a round-off-level change (0.492 mm): the
-/// scenario sits on a threshold; with 0.4 mm plain rejection ends in an inverted element and the
-/// multiplier passes carry it (0.36 mm; 0.39 mm with the bowed rings and margin clearance).
+/// scenario sits on a threshold; with 0.4 mm plain rejection ended in an inverted element and the
+/// multiplier passes carried it (0.36 mm) until session 17 (see the test).
 const STEP_INPUT_BOUND: f64 = 4e-4;
 
 /// U3L2 at the coarse level with its OO sets switched from 0 to 1 within one 5 ms communication
@@ -180,30 +180,25 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
     run_case(&base, &case, 0.005).map_err(|e| e.to_string())
 }
 
+/// Until session 17 four multiplier passes carried this input (0.36 mm deep in the teeth) where
+/// plain rejection ended in an inverted element, but only with the lips more than 0.4 mm inside
+/// each other where the margin pairs shear: with the interior contact holding them apart (or
+/// only checking them, its forces switched off in a probe: 0.401 mm, refused) no variant carries
+/// it on the full model (passes 0, 2, 4, 8; bounds 0.3–0.5 mm; both anatomies; a throwaway
+/// example). So both refuse, cleanly: a step error naming the bound, never a broken state.
 #[test]
-fn contact_augmentation_carries_a_step_input_that_plain_rejection_refuses() {
-    let plain = u3l2_step_input(0);
-    let augmented = u3l2_step_input(PASSES);
-    eprintln!(
-        "step input 0 -> 1: without augmentation {:?}; with it {:?}",
-        plain.as_ref().map(|r| (r.max_penetration_mm, r.substeps)),
-        augmented
-            .as_ref()
-            .map(|r| (r.max_penetration_mm, r.substeps))
-    );
-    assert!(plain.is_err(), "the scenario no longer provokes the bound");
-    let r = augmented.expect("the augmented step input completes");
-    let bound_mm = 1e3 * STEP_INPUT_BOUND;
-    assert!(r.max_penetration_mm <= bound_mm, "{}", r.max_penetration_mm);
-    let m = &r.metrics;
-    for v in [
-        m.upper_protrusion_mm,
-        m.lower_protrusion_mm,
-        m.opening_width_mm,
-        m.opening_height_mm,
-        m.opening_area_mm2,
-    ] {
-        assert!(v.is_finite());
+fn a_full_activation_step_input_is_refused_with_or_without_multiplier_passes() {
+    for passes in [0, PASSES] {
+        let r = u3l2_step_input(passes);
+        eprintln!(
+            "step input 0 -> 1 with {passes} passes: {r:?}",
+            r = r.as_ref().map(|r| r.max_penetration_mm)
+        );
+        let e = r.expect_err("the step input completes: the scenario no longer provokes the bound");
+        assert!(
+            e.contains("penetrates") || e.contains("inverted"),
+            "{passes} passes: refused for another reason: {e}"
+        );
     }
 }
 

@@ -87,6 +87,45 @@ impl Probe {
     }
 }
 
+/// The face's elements split into the upper side (rest centroid above the lip opening, y > 0)
+/// and the lower side, with each side's exterior quads.
+pub(crate) struct LipSides {
+    /// Element indices of the upper (0) and lower (1) side.
+    pub side: [Vec<usize>; 2],
+    /// Each side's exterior quads (`FaceModel::boundary_quads`, by the element they bound).
+    pub exterior: [Vec<[usize; 4]>; 2],
+}
+
+impl LipSides {
+    pub(crate) fn of(face: &FaceModel) -> Self {
+        let rest = &face.mesh.nodes;
+        let elements = &face.mesh.elements;
+        let centroid = |e: &[usize; 8]| e.iter().map(|&n| rest[n]).sum::<Vec3>() / 8.0;
+        let upper: Vec<bool> = elements.iter().map(|e| centroid(e).y > 0.0).collect();
+        let side = [
+            (0..elements.len()).filter(|&e| upper[e]).collect(),
+            (0..elements.len()).filter(|&e| !upper[e]).collect(),
+        ];
+        // The owner of each exterior quad, by its sorted node set.
+        let mut owner: HashMap<[usize; 4], usize> = HashMap::new();
+        for (ei, e) in elements.iter().enumerate() {
+            for f in HEX_FACES {
+                let mut key = f.map(|i| e[i]);
+                key.sort_unstable();
+                owner.insert(key, ei);
+            }
+        }
+        let mut exterior: [Vec<[usize; 4]>; 2] = [Vec::new(), Vec::new()];
+        for q in &face.boundary_quads {
+            let mut key = *q;
+            key.sort_unstable();
+            let Some(&e) = owner.get(&key) else { continue };
+            exterior[if upper[e] { 0 } else { 1 }].push(*q);
+        }
+        Self { side, exterior }
+    }
+}
+
 /// See the module documentation.
 pub struct PenetrationAudit {
     elements: Vec<[usize; 8]>,
@@ -109,30 +148,10 @@ impl PenetrationAudit {
     pub fn new(face: &FaceModel, teeth: Vec<TeethContact>) -> Self {
         let rest = &face.mesh.nodes;
         let elements = face.mesh.elements.clone();
-        let centroid = |e: &[usize; 8]| e.iter().map(|&n| rest[n]).sum::<Vec3>() / 8.0;
-        let upper: Vec<bool> = elements.iter().map(|e| centroid(e).y > 0.0).collect();
-        let side = [
-            (0..elements.len()).filter(|&e| upper[e]).collect(),
-            (0..elements.len()).filter(|&e| !upper[e]).collect(),
-        ];
-        // The owner of each exterior quad, by its sorted node set.
-        let mut owner: HashMap<[usize; 4], usize> = HashMap::new();
-        for (ei, e) in elements.iter().enumerate() {
-            for f in HEX_FACES {
-                let mut key = f.map(|i| e[i]);
-                key.sort_unstable();
-                owner.insert(key, ei);
-            }
-        }
-        let mut exterior: [Vec<[usize; 4]>; 2] = [Vec::new(), Vec::new()];
+        let LipSides { side, exterior } = LipSides::of(face);
         let mut probes: [Vec<Probe>; 2] = [Vec::new(), Vec::new()];
         let mut seen: [HashSet<[i64; 3]>; 2] = [HashSet::new(), HashSet::new()];
-        for q in &face.boundary_quads {
-            let mut key = *q;
-            key.sort_unstable();
-            let Some(&e) = owner.get(&key) else { continue };
-            let s = if upper[e] { 0 } else { 1 };
-            exterior[s].push(*q);
+        for (s, q) in (0..2).flat_map(|s| exterior[s].iter().map(move |q| (s, q))) {
             for a in [0.0, 0.5, 1.0] {
                 for b in [0.0, 0.5, 1.0] {
                     // Corners and edge midpoints are shared with the neighbouring quads: keep
@@ -250,19 +269,19 @@ impl PenetrationAudit {
     }
 }
 
-fn bounds(points: impl Iterator<Item = Vec3>) -> (Vec3, Vec3) {
+pub(super) fn bounds(points: impl Iterator<Item = Vec3>) -> (Vec3, Vec3) {
     points.fold(
         (Vec3::repeat(f64::INFINITY), Vec3::repeat(f64::NEG_INFINITY)),
         |(lo, hi), p| (lo.inf(&p), hi.sup(&p)),
     )
 }
 
-fn contains(lo: &Vec3, hi: &Vec3, p: &Vec3) -> bool {
+pub(super) fn contains(lo: &Vec3, hi: &Vec3, p: &Vec3) -> bool {
     (0..3).all(|i| p[i] >= lo[i] && p[i] <= hi[i])
 }
 
 /// Whether `p` lies in the trilinear hexahedron `e`: Newton on x(ξ) = p from the centre.
-fn inside_element(e: &[usize; 8], x: &[Vec3], p: &Vec3) -> bool {
+pub(super) fn inside_element(e: &[usize; 8], x: &[Vec3], p: &Vec3) -> bool {
     let mut xi = [0.0f64; 3];
     let mut converged = false;
     for _ in 0..12 {

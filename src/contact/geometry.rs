@@ -272,6 +272,45 @@ pub(crate) fn gap_feature(
     }
 }
 
+/// The node pairs of a slave node against a point of a master quad: the slave with each quad
+/// node, and the quad's nodes with each other ([`crate::fem::ForceContributor::coupling_pairs`]).
+pub(crate) fn quad_point_pairs(slave: usize, quad: &[usize; 4], out: &mut Vec<(usize, usize)>) {
+    for (j, &v) in quad.iter().enumerate() {
+        out.push((slave, v));
+        for &u in &quad[j + 1..] {
+            out.push((v, u));
+        }
+    }
+}
+
+/// Adds c·∇m and df·∇m∇mᵀ for a measure m of a slave node against the point Σ wⱼ x_j of a
+/// master quad with ∂m/∂x_s = a and ∂m/∂x_j = −wⱼ a (a gap or depth along a frozen direction):
+/// the gradient and Gauss–Newton Hessian of an energy E(m) with E′ = c, E″ = df.
+pub(crate) fn add_quad_point(
+    sink: &mut dyn crate::fem::GradientSink,
+    slave: usize,
+    quad: &[usize; 4],
+    w: &[f64; 4],
+    a: &Vec3,
+    c: f64,
+    df: f64,
+) {
+    let nodes = [slave, quad[0], quad[1], quad[2], quad[3]];
+    let g = [1.0, -w[0], -w[1], -w[2], -w[3]];
+    let aa: crate::Mat3 = a * a.transpose() * df;
+    for p in 0..5 {
+        if g[p] == 0.0 {
+            continue;
+        }
+        sink.add_gradient(nodes[p], a * (c * g[p]));
+        for q in 0..5 {
+            if g[q] != 0.0 {
+                sink.add_hessian(nodes[p], nodes[q], &(aa * (g[p] * g[q])));
+            }
+        }
+    }
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

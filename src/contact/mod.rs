@@ -1,11 +1,15 @@
 //! Contact: deformable surfaces against rigid surfaces and against each other.
 //!
-//! Every contact here is *slave nodes against a master triangle surface* whose vertices are nodes
-//! of the global node array. A rigid master (teeth) is a set of constrained nodes (fixed, or
-//! attached to the mandible); the engine maps what is written on them to whatever drives them.
+//! Every contact here is *slave nodes against a master* whose vertices are nodes of the global
+//! node array. A rigid master (teeth) is a set of constrained nodes (fixed, or attached to the
+//! mandible); the engine maps what is written on them to whatever drives them.
 //! - [`NodeToSurfaceContact`]: one pass, slave nodes against one master surface (lip on teeth).
 //! - [`TwoPassContact`]: two deformable surfaces against each other (lip on lip), each surface's
 //!   nodes against the other's triangles.
+//! - What the face uses: analytic teeth surfaces ([`TeethContact`]), upper against lower margin
+//!   node pairs ([`PairedNodeContact`]), and each lip's nodes kept out of the other lip's elements
+//!   ([`InteriorContact`], where the pairs shear). [`PenetrationAudit`] checks all of them in the
+//!   deformed mesh.
 //!
 //! Method: penalty with its consistent tangent plus an augmented-Lagrangian multiplier per slave
 //! node, updated once per accepted step; parry3d-f64 BVH built once and refitted. See
@@ -15,6 +19,7 @@
 pub mod analytic;
 pub mod audit;
 mod geometry;
+pub mod interior;
 pub mod node_to_surface;
 pub mod sliding;
 pub mod surface;
@@ -22,6 +27,7 @@ pub mod two_pass;
 
 pub use analytic::{IncisalTip, PairedNodeContact, TeethContact, TeethProfile, TeethRange};
 pub use audit::{Overlap, PenetrationAudit};
+pub use interior::InteriorContact;
 pub use node_to_surface::NodeToSurfaceContact;
 pub use sliding::{Footprint, SlidingMarginContact};
 pub use surface::ContactSurface;

@@ -40,14 +40,15 @@
 //! lip protruding past the upper) leaves every footprint. Clamped to the margin's edge
 //! ([`Footprint::Nearest`]) it props a closed-loop closure 0.57 mm open; dropped
 //! ([`Footprint::Containing`]) it re-enters a footprint already 0.12–0.16 mm deep, which the
-//! step's increase bound refuses (S1, U3L3). It needs the lips' skin near the opening as a contact surface too
-//! (`docs/paper-agreement.md`, session 16).
+//! step's increase bound refuses (S1, U3L3). It needs the lips' skin near the opening as a
+//! contact surface too (`docs/paper-agreement.md`, session 16). The face keeps the pairs and adds
+//! [`super::InteriorContact`] since session 17, which has that surface.
 
 use super::ContactParams;
 use super::analytic::{law, law_energy};
-use super::geometry::closest_point_on_triangle;
+use super::geometry::{add_quad_point, closest_point_on_triangle, quad_point_pairs};
+use crate::Vec3;
 use crate::fem::{ForceContributor, GradientSink};
-use crate::{Mat3, Vec3};
 
 /// Slave nodes of one margin against the quads of the other (see the module docs).
 pub struct SlidingMarginContact {
@@ -227,13 +228,7 @@ impl ForceContributor for SlidingMarginContact {
     fn coupling_pairs(&self, out: &mut Vec<(usize, usize)>) {
         for (i, cands) in self.candidates.iter().enumerate() {
             for &q in cands {
-                let quad = self.quads[q];
-                for (j, &v) in quad.iter().enumerate() {
-                    out.push((self.slaves[i], v));
-                    for &u in &quad[j + 1..] {
-                        out.push((v, u));
-                    }
-                }
+                quad_point_pairs(self.slaves[i], &self.quads[q], out);
             }
         }
     }
@@ -249,22 +244,16 @@ impl ForceContributor for SlidingMarginContact {
             }
             e += law_energy(self.k[i], self.delta, s);
             let pr = self.projection[i];
-            let quad = self.quads[pr.quad];
-            // ∂g/∂x_s = n, ∂g/∂x_j = −wⱼ n; E = Φ(λ/k − g): ∂E/∂x = −f ∂g/∂x.
-            let nodes = [self.slaves[i], quad[0], quad[1], quad[2], quad[3]];
-            let c = [1.0, -pr.w[0], -pr.w[1], -pr.w[2], -pr.w[3]];
-            let nn: Mat3 = pr.n * pr.n.transpose() * df;
-            for p in 0..5 {
-                if c[p] == 0.0 {
-                    continue;
-                }
-                sink.add_gradient(nodes[p], pr.n * (-f * c[p]));
-                for q in 0..5 {
-                    if c[q] != 0.0 {
-                        sink.add_hessian(nodes[p], nodes[q], &(nn * (c[p] * c[q])));
-                    }
-                }
-            }
+            // ∂g/∂x_s = n, ∂g/∂x_j = −wⱼ n; E = Φ(λ/k − g): ∂E/∂g = −f, ∂²E/∂g² = df.
+            add_quad_point(
+                sink,
+                self.slaves[i],
+                &self.quads[pr.quad],
+                &pr.w,
+                &pr.n,
+                -f,
+                df,
+            );
         }
         e
     }

@@ -6,6 +6,7 @@ use lipjaw::contact::ContactSurface;
 use lipjaw::fem::{ForceContributor, GradientSink};
 use lipjaw::nalgebra::{DMatrix, DVector};
 use lipjaw::{Mat3, Vec3};
+use std::collections::HashMap;
 
 /// Dense gradient and Hessian over all nodes (3 DOF each).
 pub struct DenseSink {
@@ -179,5 +180,21 @@ impl SpringSystem {
             }
         }
         panic!("Newton did not converge in 60 iterations");
+    }
+}
+
+/// Gradient and Hessian blocks written by a contributor, by node and node pair.
+#[derive(Default)]
+pub struct SparseSink {
+    pub g: HashMap<usize, Vec3>,
+    pub h: HashMap<(usize, usize), Mat3>,
+}
+
+impl GradientSink for SparseSink {
+    fn add_gradient(&mut self, node: usize, g: Vec3) {
+        *self.g.entry(node).or_insert_with(Vec3::zeros) += g;
+    }
+    fn add_hessian(&mut self, i: usize, j: usize, h: &Mat3) {
+        *self.h.entry((i, j)).or_insert_with(Mat3::zeros) += h;
     }
 }

@@ -192,20 +192,15 @@ def test_every_run_is_finite_and_bounded(paper_runs):
             assert f["A"] <= CLOSED_EPS, f"{name}: lips.closed but A={f['A']}"
 
 
-def test_the_lips_pass_through_each_other_only_where_the_pairs_shear(paper_runs, level):
-    """The audit in the deformed mesh (README "Limitations"): beyond the rest lens the single
-    rings slide the lips past each other and the margin node pairs shear. Measured at level 1:
-    S2 0.40 mm, D1 0.11 and M2 0.10 mm (just over the issue's 0.1 mm), every other run at most
-    0.08 mm. Asserted with margins, so that the known disagreement shows when it grows or goes."""
+def test_the_lips_do_not_pass_through_each_other(paper_runs):
+    """The audit in the deformed mesh, not the contacts' own gaps: the issue's 0.1 mm. Beyond
+    the rest lens the single rings slide the lips past each other and the margin node pairs
+    shear; the interior contact keeps each lip's nodes out of the other lip (without it S2
+    overlapped by 0.40 mm; with it every run stays within 0.03 mm at level 1)."""
     for name, r in paper_runs.items():
         seq = r.history["diagnostics.lipOverlap"]
         assert seq[0] == 0.0, f"{name}: the lips overlap at rest by {seq[0]} mm"
-        if level != 1:
-            continue
-        if name == "S2":
-            assert max(seq) > 0.3, f"S2's lips overlap by {max(seq)} mm, no longer the known 0.40"
-        else:
-            assert max(seq) < 0.15, f"{name}: the lips overlap by {max(seq)} mm"
+        assert max(seq) <= 0.1, f"{name}: the lips overlap by {max(seq)} mm"
 
 
 def test_no_lip_slips_through_a_tooth(paper_runs):

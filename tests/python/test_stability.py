@@ -365,10 +365,12 @@ def test_local_error_control_carries_the_fast_ramp(fmu):
     """solver.maxStepError, on the stability report's fast-ramp control (upper 3 + lower 2 to 0.5
     in 100 ms, coarse level, 5 ms steps). Measured in session 10: without the control one 5 ms
     step is accepted with a 1.4 mm local error estimate (the upper lip jumps 3 mm forward, where
-    full Newton moves it 1.2 mm), and its velocity carries the next step into an inverted element
+    full Newton moves it 1.2 mm), and its velocity carried the next step into an inverted element
     of the upper deep ring 1 at every halving; with the default bound (0.5 mm then, 0.2 mm since
     session 11) that step is halved and the run completes, no accepted internal step beyond the
-    bound."""
+    bound. Since session 17 (the interior lip-lip contact) the uncontrolled run completes too,
+    but only by accepting steps 0.57 mm off (final Pu 5.31 against the controlled 5.48 mm, A
+    17.3 against 19.0 mm²): the control is what keeps the run accurate."""
     case = dict(rs.cases(fmu.vars)["anatomy=default (short ramp)"])
     bound = float(fmu.vars["solver.maxStepError"].start)
     assert bound == 0.2, bound
@@ -378,7 +380,9 @@ def test_local_error_control_carries_the_fast_ramp(fmu):
     assert controlled["substeps"] > 0, "the scenario no longer needs the control"
     off = rs.child({"fmu_dir": str(fmu.dir), "level": 0,
                     "case": dict(case, params={**case["params"], "solver.maxStepError": 1e9})})
-    assert off["outcome"] == "Discard (clean)", f"{off['outcome']}: {off['detail']}"
-    assert "inverted" in off["detail"], off["detail"]
-    # The inaccurate step was accepted before the discard (measured 1.39 mm).
-    assert off["max_step_error_mm"] > bound, off["max_step_error_mm"]
+    assert off["outcome"] in ("OK", "Discard (clean)"), f"{off['outcome']}: {off['detail']}"
+    # Without the control inaccurate steps are accepted (measured 0.57 mm).
+    assert off["max_step_error_mm"] > 2 * bound, off["max_step_error_mm"]
+    if off["outcome"] == "OK":
+        moved = abs(off["final"]["Pu"] - controlled["final"]["Pu"])
+        assert moved > 0.05, f"the uncontrolled run ends within {moved} mm of the controlled one"
