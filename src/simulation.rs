@@ -298,7 +298,9 @@ const INTERIOR_SLAVE_REACH: f64 = 4e-3;
 pub fn lip_interior_contacts(face: &FaceModel, cp: ContactParams) -> Vec<InteriorContact> {
     let rest = &face.mesh.nodes;
     let sides = LipSides::of(face);
-    let mut area = vec![0.0; rest.len()];
+    // Each node's tributary area on each side's exterior (a node the sides share at the mouth
+    // corners is a slave of each side with that side's area only).
+    let mut area = [vec![0.0; rest.len()], vec![0.0; rest.len()]];
     let mut on_side = [vec![false; rest.len()], vec![false; rest.len()]];
     for (s, quads) in sides.exterior.iter().enumerate() {
         for q in quads {
@@ -307,7 +309,7 @@ pub fn lip_interior_contacts(face: &FaceModel, cp: ContactParams) -> Vec<Interio
                     .cross(&(rest[q[3]] - rest[q[1]]))
                     .norm();
             for &n in q {
-                area[n] += ar / 4.0;
+                area[s][n] += ar / 4.0;
                 on_side[s][n] = true;
             }
         }
@@ -326,7 +328,7 @@ pub fn lip_interior_contacts(face: &FaceModel, cp: ContactParams) -> Vec<Interio
                             .any(|&m| m != n && (rest[m] - rest[n]).norm_squared() <= r2)
                 })
                 .collect();
-            let areas: Vec<f64> = slaves.iter().map(|&n| area[n]).collect();
+            let areas: Vec<f64> = slaves.iter().map(|&n| area[a][n]).collect();
             let elements = sides.side[b]
                 .iter()
                 .map(|&e| face.mesh.elements[e])
@@ -538,8 +540,8 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
         // full model's own asymmetry grow 13-fold (U3L2 with straight, backed lips,
         // `tests/half_model.rs`). Its pattern holds the quads next to each slave's rest
         // position only (centres within 3 mm: the quads about a margin node's partner): with
-        // 10 mm the factorisation took 25 % longer (S2, `stages_s.factorize`), the runs unchanged
-        // to 1e-13 mm.
+        // 10 mm the runs took 25 % longer (S2's factorisation 0.57 against 0.43 s,
+        // `stages_s.factorize`), their results unchanged to 1e-13 mm.
         let interior = ContactParams {
             pair_radius: 3e-3,
             ..cp

@@ -232,3 +232,46 @@ fn the_face_contacts_are_mirror_symmetric() {
         );
     }
 }
+
+#[test]
+fn a_node_on_a_face_between_master_elements_or_on_a_symmetry_plane_is_inside() {
+    // On the face the two cubes share (x = 2 mm), 0.4 mm under the top: inside the block.
+    let (x, el, q) = block(2e-3, Vec3::new(2e-3, 1.0e-3, 1.6e-3));
+    let c = contact(&x, &el, &q);
+    assert!((c.penetrations(&x)[0] - 0.4e-3).abs() < 1e-12);
+    // The half model: the block's x = 0 face is the symmetry plane, not exterior. A slave held
+    // on it is inside the (mirrored) block, 0.3 mm under the top.
+    let (x, el, q) = block(2e-3, Vec3::new(0.0, 1.0e-3, 1.7e-3));
+    let half: Vec<[usize; 4]> = q
+        .into_iter()
+        .filter(|f| f.iter().any(|&n| x[n].x != 0.0))
+        .collect();
+    let mut c = contact(&x, &el, &half);
+    assert!((c.penetrations(&x)[0] - 0.3e-3).abs() < 1e-12);
+    let (_, s) = evaluate(&mut c, &x);
+    assert!(s.g[&12].z < 0.0 && s.g[&12].x == 0.0);
+}
+
+#[test]
+fn a_master_node_as_slave_is_measured_to_the_exterior_it_does_not_belong_to() {
+    // Node 0 (a corner of the first cube only, as the two lips share nodes at the mouth corners)
+    // moved into the second cube's centre: inside it, 1 mm from its faces. The quads on node 0
+    // follow it, so it is at distance zero from them; they are not its master surface.
+    let (mut x, el, q) = block(2e-3, Vec3::zeros());
+    x[0] = Vec3::new(3e-3, 1e-3, 1e-3);
+    let mut c = InteriorContact::new(
+        "t",
+        vec![0],
+        &[4e-6],
+        el,
+        q,
+        &block(2e-3, Vec3::zeros()).0,
+        params(),
+    );
+    assert!(
+        (c.penetrations(&x)[0] - 1e-3).abs() < 1e-12,
+        "{:?}",
+        c.penetrations(&x)
+    );
+    assert!(evaluate(&mut c, &x).0 > 0.0);
+}

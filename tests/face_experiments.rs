@@ -110,7 +110,8 @@ fn experiments_1_and_2_reproduce_the_findings_or_report_the_disagreement() {
     // The lips against each other, audited in the deformed mesh: the 0.1 mm. Beyond the
     // rest lens the single rings slide the lips past each other and the margin node pairs
     // shear; without the interior contact S2 overlapped by 0.40 mm, D1 and M2 by 0.11 and
-    // 0.10 mm (session 16). With it every run stays within 0.03 mm at level 1 (session 17).
+    // 0.10 mm (session 16). With it every run stays within 0.04 mm at level 1 (session 17: S2
+    // 0.038, M2 0.035 mm).
     for r in r1.iter().chain(&r2) {
         eprintln!(
             "{:5} audited overlap: lip-lip {:.3} mm, teeth {:.3} mm ({:.3} beyond rest)",

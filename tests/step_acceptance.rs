@@ -182,10 +182,13 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
 
 /// Until session 17 four multiplier passes carried this input (0.36 mm deep in the teeth) where
 /// plain rejection ended in an inverted element, but only with the lips more than 0.4 mm inside
-/// each other where the margin pairs shear: with the interior contact holding them apart (or
-/// only checking them, its forces switched off in a probe: 0.401 mm, refused) no variant carries
+/// each other where the margin pairs shear (the interior contact's forces switched off in a
+/// probe, its check kept: refused at 0.401 mm). With the interior contact holding the lips apart,
+/// the full activation presses them into the teeth instead: plain rejection is refused at
+/// 0.42 mm, the passes at 1.26 mm (the multipliers they raise push further). No variant carries
 /// it on the full model (passes 0, 2, 4, 8; bounds 0.3–0.5 mm; both anatomies; a throwaway
-/// example). So both refuse, cleanly: a step error naming the bound, never a broken state.
+/// example), so `solver.contactAugmentations` has no scenario left that it carries and plain
+/// rejection does not. Both refuse it on the teeth's bound, cleanly.
 #[test]
 fn a_full_activation_step_input_is_refused_with_or_without_multiplier_passes() {
     for passes in [0, PASSES] {
@@ -196,7 +199,7 @@ fn a_full_activation_step_input_is_refused_with_or_without_multiplier_passes() {
         );
         let e = r.expect_err("the step input completes: the scenario no longer provokes the bound");
         assert!(
-            e.contains("penetrates") || e.contains("inverted"),
+            e.contains("lips-teeth penetrates"),
             "{passes} passes: refused for another reason: {e}"
         );
     }

@@ -10,9 +10,9 @@
 //!   engine's slave-node elimination.
 //! - [`PairedNodeContact`]: the upper and lower lip margins, node against node. The mesh opens the
 //!   lips from one slit, so every upper margin node has a lower partner at the same (u, depth);
-//!   the gap is their vertical distance. Lateral sliding of the lips against each other is small
-//!   in the symmetric scenes of the study; the triangulated [`super::TwoPassContact`] remains for
-//!   general use.
+//!   the gap is their vertical distance. Where the lips slide past each other beyond the rest
+//!   lens (S2: 2.5 mm) the pairs shear, and [`super::InteriorContact`] keeps each lip's nodes out
+//!   of the other lip; the triangulated [`super::TwoPassContact`] remains for general use.
 //!
 //! Both use the same law as [`super::NodeToSurfaceContact`]: stiffness k = ε·A per node, a
 //! quadratic onset of width δ, and an augmented-Lagrangian multiplier updated when a step is

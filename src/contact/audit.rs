@@ -11,7 +11,9 @@
 //!   side (above the lip opening) and the lower side. Probe points on the exterior of each side
 //!   (every node of its exterior quads and the quads' edge midpoints and centres, bilinear) are
 //!   located in the other side's elements by inverting the trilinear map (Newton on x(ξ) = p,
-//!   strictly inside when |ξᵢ| < 1; a Newton that does not converge counts as outside). Only
+//!   inside when |ξᵢ| ≤ 1, faces included, so that a probe on a face between two elements or on
+//!   the half model's symmetry plane is found; a Newton that does not converge counts as
+//!   outside). A probe on the other side's exterior (lips that touch) lies at depth zero. Only
 //!   the elements that hold the probe itself are skipped: those with every node of nonzero
 //!   weight in the probe (a node probe skips the elements on that node, an edge midpoint those
 //!   on the edge), since the probe lies on their surface. The depth of a probe found inside is its distance to the other side's exterior (each quad as
@@ -35,6 +37,10 @@ use std::collections::{HashMap, HashSet};
 /// Deepest lip–lip overlap searched for (m): a probe inside the other lip with no exterior face
 /// within this distance is reported at this depth (far beyond any bound of interest).
 pub const DEPTH_SEARCH: f64 = 2e-3;
+
+/// Depths below this (m) are the round-off of surfaces that touch (a probe on the other side's
+/// exterior counts as inside its element and lies at distance zero from its face), not overlap.
+pub(super) const TOUCHING: f64 = 1e-12;
 
 /// Edge of the search grid's cells (m), about one element of the default mesh.
 const CELL: f64 = 4e-3;
@@ -261,9 +267,15 @@ impl PenetrationAudit {
             let depth = ext_grid
                 .candidates(&p)
                 .filter(|&k| contains(&ext_boxes[k].0, &ext_boxes[k].1, &p))
+                // A probe is at distance zero from a quad that holds it (the sides share nodes
+                // at the mouth corners): the depth is to the rest of the other side's exterior,
+                // as the interior contact measures it.
+                .filter(|&k| !holds(&self.exterior[b][k], probe))
                 .map(|k| quad_distance(&self.exterior[b][k], x, &p))
                 .fold(DEPTH_SEARCH, f64::min);
-            deepest = deepest.max(depth);
+            if depth > TOUCHING {
+                deepest = deepest.max(depth);
+            }
         }
         deepest
     }
@@ -312,12 +324,15 @@ pub(super) fn inside_element(e: &[usize; 8], x: &[Vec3], p: &Vec3) -> bool {
             break;
         }
     }
-    // Strictly inside: a point on the element's surface (lips that touch) is no overlap.
-    converged && xi.iter().all(|v| v.abs() < 1.0 - 1e-9)
+    // Inside or on the surface: a point on a face between two elements of the other side (or on
+    // the half model's symmetry plane, where a midline node is held) lies in the other side as
+    // much as one strictly inside; a point on the exterior (lips that touch) is at depth zero.
+    converged && xi.iter().all(|v| v.abs() <= 1.0 + 1e-9)
 }
 
-/// Whether element `e` holds the probe on its surface: it has every node the probe weighs.
-fn holds(e: &[usize; 8], probe: &Probe) -> bool {
+/// Whether element or quad `e` holds the probe on its surface: it has every node the probe
+/// weighs.
+fn holds(e: &[usize], probe: &Probe) -> bool {
     (0..4).all(|k| probe.w[k] == 0.0 || e.contains(&probe.quad[k]))
 }
 

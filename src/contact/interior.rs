@@ -6,8 +6,10 @@
 //! partner's neighbours: [`super::PenetrationAudit`] found 0.40 mm in experiment 1's S2.
 //! [`InteriorContact`] catches exactly that and nothing else:
 //!
-//! - **Where.** A slave node is in contact only while it lies strictly inside one of the master
-//!   elements (the trilinear map inverted by Newton, the audit's test). The test needs no
+//! - **Where.** A slave node is in contact only while it lies inside one of the master elements
+//!   (the trilinear map inverted by Newton, the audit's test; faces included, so that a node on
+//!   a face between two master elements or on the half model's symmetry plane is caught) and
+//!   deeper than [`super::audit::TOUCHING`] below the master's exterior. The test needs no
 //!   surface normal, so it is unambiguous where the two lips' surfaces coincide at rest (the
 //!   margins, cut from each other) and fold (the ends of the rest lens), which a signed
 //!   closest-point gap is not; and a node in front of or behind the other lip is simply
@@ -31,7 +33,7 @@
 
 use super::ContactParams;
 use super::analytic::{law, law_energy};
-use super::audit::{DEPTH_SEARCH, bounds, contains, inside_element};
+use super::audit::{DEPTH_SEARCH, TOUCHING, bounds, contains, inside_element};
 use super::geometry::{add_quad_point, closest_point_on_triangle, quad_point_pairs};
 use crate::Vec3;
 use crate::fem::{ForceContributor, GradientSink};
@@ -54,6 +56,18 @@ pub struct InteriorContact {
     /// Whether each candidate quad's nodes are in the sparsity pattern.
     in_pattern: Vec<Vec<bool>>,
     delta: f64,
+}
+
+/// Where a slave is against the master.
+#[derive(Debug, Clone, Copy)]
+enum Placement {
+    /// Outside every candidate element, or on the master's exterior (lips that touch).
+    Outside,
+    /// Inside, pushed out through the nearest exterior point.
+    Inside(Inside),
+    /// Inside with no exterior point within [`DEPTH_SEARCH`]: no force (no direction to push),
+    /// and the step's checks see it at that depth.
+    Lost,
 }
 
 /// A slave inside the master: its depth (m), the quad of the nearest exterior point, that
@@ -87,34 +101,32 @@ impl InteriorContact {
             "one tributary area per slave node"
         );
         let r2 = CANDIDATE_RADIUS * CANDIDATE_RADIUS;
-        let near = |s: usize, nodes: &[usize]| {
-            let c = nodes.iter().map(|&n| rest[n]).sum::<Vec3>() / nodes.len() as f64;
-            !nodes.contains(&s) && (c - rest[s]).norm_squared() <= r2
+        let centroid =
+            |nodes: &[usize]| nodes.iter().map(|&n| rest[n]).sum::<Vec3>() / nodes.len() as f64;
+        let near = |s: usize, nodes: &[usize], r2: f64| {
+            !nodes.contains(&s) && (centroid(nodes) - rest[s]).norm_squared() <= r2
         };
         let element_candidates = slaves
             .iter()
             .map(|&s| {
                 (0..elements.len())
-                    .filter(|&e| near(s, &elements[e]))
+                    .filter(|&e| near(s, &elements[e], r2))
                     .collect()
             })
             .collect();
         let quad_candidates: Vec<Vec<usize>> = slaves
             .iter()
-            .map(|&s| (0..quads.len()).filter(|&q| near(s, &quads[q])).collect())
+            .map(|&s| {
+                (0..quads.len())
+                    .filter(|&q| near(s, &quads[q], r2))
+                    .collect()
+            })
             .collect();
-        let pr = params.pair_radius;
+        let p2 = params.pair_radius * params.pair_radius;
         let in_pattern = slaves
             .iter()
             .zip(&quad_candidates)
-            .map(|(&s, qs)| {
-                qs.iter()
-                    .map(|&q| {
-                        let c = quads[q].iter().map(|&n| rest[n]).sum::<Vec3>() / 4.0;
-                        (c - rest[s]).norm() <= pr
-                    })
-                    .collect()
-            })
+            .map(|(&s, qs)| qs.iter().map(|&q| near(s, &quads[q], p2)).collect())
             .collect();
 
         Self {
@@ -135,9 +147,8 @@ impl InteriorContact {
         self.slaves.len()
     }
 
-    /// Slave i's state at `x`: `None` outside every candidate element, or inside with no exterior
-    /// point within [`DEPTH_SEARCH`] (lost: the step's checks see it as that deep).
-    fn inside(&self, x: &[Vec3], i: usize) -> Result<Option<Inside>, f64> {
+    /// Where slave i is at `x`.
+    fn placement(&self, x: &[Vec3], i: usize) -> Placement {
         let p = x[self.slaves[i]];
         let is_inside = self.element_candidates[i].iter().any(|&e| {
             let el = &self.elements[e];
@@ -145,7 +156,7 @@ impl InteriorContact {
             contains(&lo, &hi, &p) && inside_element(el, x, &p)
         });
         if !is_inside {
-            return Ok(None);
+            return Placement::Outside;
         }
         let mut best: Option<Inside> = None;
         for &q in &self.quad_candidates[i] {
@@ -170,8 +181,10 @@ impl InteriorContact {
             }
         }
         match best {
-            Some(b) if b.depth <= DEPTH_SEARCH => Ok((b.depth > 0.0).then_some(b)),
-            _ => Err(DEPTH_SEARCH),
+            Some(b) if b.depth > DEPTH_SEARCH => Placement::Lost,
+            Some(b) if b.depth > TOUCHING => Placement::Inside(b),
+            Some(_) => Placement::Outside,
+            None => Placement::Lost,
         }
     }
 }
@@ -188,7 +201,7 @@ impl ForceContributor for InteriorContact {
     fn add_contributions(&mut self, x: &[Vec3], sink: &mut dyn GradientSink) -> f64 {
         let mut e = 0.0;
         for i in 0..self.slaves.len() {
-            let Ok(Some(c)) = self.inside(x, i) else {
+            let Placement::Inside(c) = self.placement(x, i) else {
                 continue;
             };
             let s = c.depth - 0.5 * self.delta;
@@ -225,10 +238,10 @@ impl ForceContributor for InteriorContact {
 
     fn penetrations(&self, x: &[Vec3]) -> Vec<f64> {
         (0..self.slaves.len())
-            .map(|i| match self.inside(x, i) {
-                Ok(Some(c)) => c.depth,
-                Ok(None) => 0.0,
-                Err(d) => d,
+            .map(|i| match self.placement(x, i) {
+                Placement::Inside(c) => c.depth,
+                Placement::Outside => 0.0,
+                Placement::Lost => DEPTH_SEARCH,
             })
             .collect()
     }

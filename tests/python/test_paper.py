@@ -196,7 +196,7 @@ def test_the_lips_do_not_pass_through_each_other(paper_runs):
     """The audit in the deformed mesh, not the contacts' own gaps: the issue's 0.1 mm. Beyond
     the rest lens the single rings slide the lips past each other and the margin node pairs
     shear; the interior contact keeps each lip's nodes out of the other lip (without it S2
-    overlapped by 0.40 mm; with it every run stays within 0.03 mm at level 1)."""
+    overlapped by 0.40 mm; with it every run stays within 0.04 mm at level 1: S2 0.038 mm)."""
     for name, r in paper_runs.items():
         seq = r.history["diagnostics.lipOverlap"]
         assert seq[0] == 0.0, f"{name}: the lips overlap at rest by {seq[0]} mm"
