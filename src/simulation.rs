@@ -293,8 +293,17 @@ fn validate(cfg: &SimulationConfig) -> Result<(), ConfigError> {
 /// mucosa next to the opening and the mouth corners.
 const INTERIOR_SLAVE_REACH: f64 = 4e-3;
 
+/// The interior contact's pattern radius in units of each slave's mean exterior edge at rest:
+/// the centres of the quads next to the point facing the slave (0.7 edges away on square quads)
+/// and not the next ring (1.6). At level 1 the same runs as a fixed 3 mm (to 1e-11 mm); at
+/// level 3 the fixed 3 mm took in the next ring: U3L2's factorisation 51 s and 325 MB peak
+/// against 39 s and 298 MB with this (35 s and 281 MB without the contact; `/usr/bin/time -v
+/// lipjaw reproduce --experiment 2 --case U3L2 --level 3`, one core).
+const PATTERN_EDGES: f64 = 1.0;
+
 /// Each lip's exterior nodes near the other lip, kept out of its volume ([`InteriorContact`]):
-/// upper nodes in the lower lip, lower nodes in the upper lip.
+/// upper nodes in the lower lip, lower nodes in the upper lip, with `cp`'s penalty and onset and
+/// a pattern radius per slave (`PATTERN_EDGES`).
 pub fn lip_interior_contacts(face: &FaceModel, cp: ContactParams) -> Vec<InteriorContact> {
     let rest = &face.mesh.nodes;
     let sides = LipSides::of(face);
@@ -333,6 +342,23 @@ pub fn lip_interior_contacts(face: &FaceModel, cp: ContactParams) -> Vec<Interio
                 .iter()
                 .map(|&e| face.mesh.elements[e])
                 .collect();
+            // The pattern: the quads whose centre lies within the slave's mean exterior edge
+            // (its own side's) at rest, that is the quads next to the point facing it.
+            let mut edge = vec![(0.0, 0usize); rest.len()];
+            for q in &sides.exterior[a] {
+                for k in 0..4 {
+                    let (u, v) = (q[k], q[(k + 1) % 4]);
+                    let l = (rest[u] - rest[v]).norm();
+                    for n in [u, v] {
+                        edge[n].0 += l;
+                        edge[n].1 += 1;
+                    }
+                }
+            }
+            let radii: Vec<f64> = slaves
+                .iter()
+                .map(|&n| PATTERN_EDGES * edge[n].0 / edge[n].1.max(1) as f64)
+                .collect();
             InteriorContact::new(
                 ["lip-into-lower-lip", "lip-into-upper-lip"][a],
                 slaves,
@@ -342,6 +368,7 @@ pub fn lip_interior_contacts(face: &FaceModel, cp: ContactParams) -> Vec<Interio
                 rest,
                 cp,
             )
+            .with_pattern_radii(rest, &radii)
         })
         .collect()
 }
@@ -539,14 +566,10 @@ fn build(cfg: &SimulationConfig) -> Result<Built, ConfigError> {
         // 1–3 within 0.04 mm (level 1); the lip pairs' ten times stiffer one (0.03 mm) made the
         // full model's own asymmetry grow 13-fold (U3L2 with straight, backed lips,
         // `tests/half_model.rs`). Its pattern holds the quads next to each slave's rest
-        // position only (centres within 3 mm: the quads about a margin node's partner): with
-        // 10 mm the runs took 25 % longer (S2's factorisation 0.57 against 0.43 s,
-        // `stages_s.factorize`), their results unchanged to 1e-13 mm.
-        let interior = ContactParams {
-            pair_radius: 3e-3,
-            ..cp
-        };
-        for c in lip_interior_contacts(&face, interior) {
+        // position only (`PATTERN_EDGES`): with every candidate within 10 mm the runs took 25 %
+        // longer (S2's factorisation 0.57 against 0.43 s, `stages_s.factorize`), their results
+        // unchanged to 1e-13 mm.
+        for c in lip_interior_contacts(&face, cp) {
             contributors.push(Box::new(c));
         }
     }

@@ -142,6 +142,24 @@ impl InteriorContact {
         }
     }
 
+    /// Sets each slave's pattern radius (m, at rest; `radii[i]` for `slaves[i]`) in place of
+    /// `params.pair_radius`: on a graded or refined mesh a radius in element sizes keeps the
+    /// pattern to the quads next to each slave.
+    pub fn with_pattern_radii(mut self, rest: &[Vec3], radii: &[f64]) -> Self {
+        assert_eq!(radii.len(), self.slaves.len(), "one radius per slave node");
+        for (i, (&s, &r)) in self.slaves.iter().zip(radii).enumerate() {
+            self.in_pattern[i] = self.quad_candidates[i]
+                .iter()
+                .map(|&q| {
+                    let quad = &self.quads[q];
+                    let c = quad.iter().map(|&n| rest[n]).sum::<Vec3>() / 4.0;
+                    (c - rest[s]).norm_squared() <= r * r
+                })
+                .collect();
+        }
+        self
+    }
+
     /// Number of slave nodes.
     pub fn slave_count(&self) -> usize {
         self.slaves.len()
