@@ -119,9 +119,10 @@ pub struct SolverSettings {
     /// multipliers at its end positions and is solved again from the step's
     /// start (Uzawa passes of the augmented Lagrangian) before the step is rejected and halved.
     /// Default 0 (plain rejection): with 4 passes a 0→1 step input on the full model completed
-    /// until session 17, with the lips more than 0.4 mm inside each other; with the interior
-    /// lip–lip contact both refuse it on the lips–teeth bound (0.42 mm plain, 1.26 mm with the
-    /// passes; `tests/step_acceptance.rs`), so no measured scenario needs the passes now. On the half model
+    /// where plain rejection failed until session 17, with the lips more than 0.4 mm inside each
+    /// other; with the interior lip–lip contact both complete it, the passes with the worse
+    /// state (|J − 1| 0.29 against 0.058; `tests/step_acceptance.rs`), so no measured scenario
+    /// needs them now. On the half model
     /// with 25–50 ms steps the passes let states with |J − 1| up to 1.1 through
     /// (`scripts/report-accuracy --quick`, measured), so they are opt-in.
     pub contact_augmentations: usize,

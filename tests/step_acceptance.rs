@@ -182,26 +182,48 @@ fn u3l2_step_input(contact_augmentations: usize) -> Result<CaseResult, String> {
 
 /// Until session 17 four multiplier passes carried this input (0.36 mm deep in the teeth) where
 /// plain rejection ended in an inverted element, but only with the lips more than 0.4 mm inside
-/// each other where the margin pairs shear (the interior contact's forces switched off in a
-/// probe, its check kept: refused at 0.401 mm). With the interior contact holding the lips apart,
-/// the full activation presses them into the teeth instead: plain rejection is refused at
-/// 0.42 mm, the passes at 1.26 mm (the multipliers they raise push further). No variant carries
-/// it on the full model (passes 0, 2, 4, 8; bounds 0.3–0.5 mm; both anatomies; a throwaway
-/// example), so `solver.contactAugmentations` has no scenario left that it carries and plain
-/// rejection does not. Both refuse it on the teeth's bound, cleanly.
+/// each other where the margin pairs shear. With the interior lip–lip contact the input sits on
+/// the solver's thresholds (the increase and error bounds are off in it): with a fixed 3 mm
+/// pattern both were refused on the teeth's bound (0.42 mm plain, 1.26 mm with the passes);
+/// with the pattern in element sizes both complete, plain rejection at |J − 1| = 0.058 with the
+/// lips 0.37 mm into each other (audited), the passes at |J − 1| = 0.29 and 0.65 mm. So no
+/// measured scenario needs `solver.contactAugmentations`, and this test checks the contract an
+/// extreme input must keep either way: refused on a named bound, or completed with every
+/// accepted state within the scenario's bound and finite.
 #[test]
-fn a_full_activation_step_input_is_refused_with_or_without_multiplier_passes() {
+fn a_full_activation_step_input_is_refused_or_kept_within_the_bounds() {
     for passes in [0, PASSES] {
         let r = u3l2_step_input(passes);
         eprintln!(
             "step input 0 -> 1 with {passes} passes: {r:?}",
-            r = r.as_ref().map(|r| r.max_penetration_mm)
+            r = r
+                .as_ref()
+                .map(|r| (r.max_penetration_mm, r.max_volume_change, r.max_overlap))
         );
-        let e = r.expect_err("the step input completes: the scenario no longer provokes the bound");
-        assert!(
-            e.contains("lips-teeth penetrates"),
-            "{passes} passes: refused for another reason: {e}"
-        );
+        match r {
+            Err(e) => assert!(
+                e.contains("penetrates") || e.contains("inverted"),
+                "{passes} passes: refused for another reason: {e}"
+            ),
+            Ok(r) => {
+                assert!(
+                    r.max_penetration_mm <= 1e3 * STEP_INPUT_BOUND,
+                    "{}",
+                    r.max_penetration_mm
+                );
+                assert!(r.max_volume_change < 0.5, "{}", r.max_volume_change);
+                let m = &r.metrics;
+                for v in [
+                    m.upper_protrusion_mm,
+                    m.lower_protrusion_mm,
+                    m.opening_width_mm,
+                    m.opening_height_mm,
+                    m.opening_area_mm2,
+                ] {
+                    assert!(v.is_finite());
+                }
+            }
+        }
     }
 }
 
