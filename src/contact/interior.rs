@@ -42,6 +42,11 @@ use crate::fem::{ForceContributor, GradientSink};
 /// centroids): the sliding the contact follows.
 pub const CANDIDATE_RADIUS: f64 = 1e-2;
 
+/// Mean rest position of `nodes`.
+fn centroid(rest: &[Vec3], nodes: &[usize]) -> Vec3 {
+    nodes.iter().map(|&n| rest[n]).sum::<Vec3>() / nodes.len() as f64
+}
+
 /// Slave nodes against the interior of master elements (see the module docs).
 pub struct InteriorContact {
     name: String,
@@ -100,36 +105,28 @@ impl InteriorContact {
             slaves.len(),
             "one tributary area per slave node"
         );
-        let r2 = CANDIDATE_RADIUS * CANDIDATE_RADIUS;
-        let centroid =
-            |nodes: &[usize]| nodes.iter().map(|&n| rest[n]).sum::<Vec3>() / nodes.len() as f64;
-        let near = |s: usize, nodes: &[usize], r2: f64| {
-            !nodes.contains(&s) && (centroid(nodes) - rest[s]).norm_squared() <= r2
+        // Items (elements or quads) near slave s at rest: centroid within `CANDIDATE_RADIUS`,
+        // the slave not one of their nodes.
+        let near = |s: usize, items: &mut dyn Iterator<Item = &[usize]>| -> Vec<usize> {
+            items
+                .enumerate()
+                .filter(|(_, nodes)| {
+                    !nodes.contains(&s)
+                        && (centroid(rest, nodes) - rest[s]).norm_squared()
+                            <= CANDIDATE_RADIUS * CANDIDATE_RADIUS
+                })
+                .map(|(k, _)| k)
+                .collect()
         };
         let element_candidates = slaves
             .iter()
-            .map(|&s| {
-                (0..elements.len())
-                    .filter(|&e| near(s, &elements[e], r2))
-                    .collect()
-            })
+            .map(|&s| near(s, &mut elements.iter().map(|e| &e[..])))
             .collect();
-        let quad_candidates: Vec<Vec<usize>> = slaves
+        let quad_candidates = slaves
             .iter()
-            .map(|&s| {
-                (0..quads.len())
-                    .filter(|&q| near(s, &quads[q], r2))
-                    .collect()
-            })
+            .map(|&s| near(s, &mut quads.iter().map(|q| &q[..])))
             .collect();
-        let p2 = params.pair_radius * params.pair_radius;
-        let in_pattern = slaves
-            .iter()
-            .zip(&quad_candidates)
-            .map(|(&s, qs)| qs.iter().map(|&q| near(s, &quads[q], p2)).collect())
-            .collect();
-
-        Self {
+        let mut contact = Self {
             name: name.into(),
             k: areas.iter().map(|a| params.penalty * a.max(1e-8)).collect(),
             slaves,
@@ -137,27 +134,35 @@ impl InteriorContact {
             quads,
             element_candidates,
             quad_candidates,
-            in_pattern,
+            in_pattern: Vec::new(),
             delta: params.onset_width,
-        }
+        };
+        let radii = vec![params.pair_radius; contact.slaves.len()];
+        contact.set_pattern(rest, &radii);
+        contact
     }
-
     /// Sets each slave's pattern radius (m, at rest; `radii[i]` for `slaves[i]`) in place of
     /// `params.pair_radius`: on a graded or refined mesh a radius in element sizes keeps the
     /// pattern to the quads next to each slave.
     pub fn with_pattern_radii(mut self, rest: &[Vec3], radii: &[f64]) -> Self {
-        assert_eq!(radii.len(), self.slaves.len(), "one radius per slave node");
-        for (i, (&s, &r)) in self.slaves.iter().zip(radii).enumerate() {
-            self.in_pattern[i] = self.quad_candidates[i]
-                .iter()
-                .map(|&q| {
-                    let quad = &self.quads[q];
-                    let c = quad.iter().map(|&n| rest[n]).sum::<Vec3>() / 4.0;
-                    (c - rest[s]).norm_squared() <= r * r
-                })
-                .collect();
-        }
+        self.set_pattern(rest, radii);
         self
+    }
+
+    /// Marks the candidate quads whose centre lies within `radii[i]` of slave i at rest.
+    fn set_pattern(&mut self, rest: &[Vec3], radii: &[f64]) {
+        assert_eq!(radii.len(), self.slaves.len(), "one radius per slave node");
+        self.in_pattern = self
+            .slaves
+            .iter()
+            .zip(radii)
+            .zip(&self.quad_candidates)
+            .map(|((&s, &r), qs)| {
+                qs.iter()
+                    .map(|&q| (centroid(rest, &self.quads[q]) - rest[s]).norm_squared() <= r * r)
+                    .collect()
+            })
+            .collect();
     }
 
     /// Number of slave nodes.
