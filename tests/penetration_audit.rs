@@ -1,7 +1,7 @@
 //! The interpenetration audit ([`lipjaw::contact::PenetrationAudit`]) finds overlaps that are
 //! planted in the deformed mesh, reports none for the lips at rest, and costs little.
 
-use lipjaw::config::SimulationConfig;
+use lipjaw::config::{MeshLevel, SimulationConfig};
 use lipjaw::contact::{ContactParams, PenetrationAudit};
 use lipjaw::face::{FaceModel, build_face_part};
 use lipjaw::simulation::teeth_contacts;
@@ -41,10 +41,26 @@ fn at_rest_the_lips_do_not_overlap_and_the_chords_of_the_incisor_edge_are_measur
     // The lips touch beyond the rest lens (coincident copies), which is not an overlap.
     assert!(o.lip_lip_mm < 1e-6, "{o:?}");
     assert_eq!(o.lip_teeth_beyond_rest_mm, 0.0);
-    // The deep surface's nodes lie on the teeth, but its 4 mm faces chord across the 3 mm
-    // rounding of the upper incisal edge lateral of the margin's clearance: the chord's midpoint
-    // lies up to about (overjet / 2)·(1 − smoothstep) behind the labial face.
-    assert!(o.lip_teeth_mm > 0.5 && o.lip_teeth_mm < 2.5, "{o:?}");
+    // The deep surface's nodes lie on the teeth, and lateral of the margin's clearance a node
+    // row lies on the upper incisal edge, so its faces do not chord the edge (1.7 mm without
+    // that row); what is left is the faces' sag over the convex bends of the profile.
+    assert!(o.lip_teeth_mm < 0.1, "{o:?}");
+}
+
+#[test]
+fn at_rest_the_deep_faces_keep_out_of_the_teeth_on_every_level() {
+    // Levels 1–3 within the contact's 0.1 mm; the coarse level's 4 mm columns twist across
+    // the mouth corners, where the edge row rises onto the edge over one ring width.
+    for (level, bound) in MeshLevel::ALL.into_iter().zip([0.4, 0.1, 0.1, 0.1]) {
+        let face = build_face_part(&AnatomyParams::default(), level, false).expect("default");
+        let o = audit(&face).check(&face.mesh.nodes);
+        eprintln!(
+            "{level:?}: lips in the teeth at rest {:.3} mm",
+            o.lip_teeth_mm
+        );
+        assert!(o.lip_teeth_mm < bound, "{level:?}: {o:?}");
+        assert!(o.lip_lip_mm < 1e-6, "{level:?}: {o:?}");
+    }
 }
 
 #[test]

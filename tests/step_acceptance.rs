@@ -95,14 +95,16 @@ fn large_steps_that_penetrate_too_deep_are_halved() {
     assert!(augmented.substeps <= checked.substeps);
 }
 
-/// The default increase bound is the 0.1 mm: at the coarse level the lips of U3L2 close
-/// 0.13 mm deep within one step unchecked, and the default halves that step, at a small change of
-/// the metrics.
+/// The default increase bound is the 0.1 mm: at the coarse level with 10 ms steps the
+/// contacts of U3L3 deepen by 0.146 mm within one step unchecked, and the default keeps them
+/// within 0.084 mm (by the contact iteration, without a halving), at a small change of the
+/// metrics. Until session 18 the scenario was U3L2 with 5 ms steps (0.13 mm unchecked); with
+/// the node row on the upper incisal edge at the mouth corners it stays at 0.055 mm.
 #[test]
-fn the_default_increase_bound_keeps_the_lips_within_a_tenth_of_a_millimetre() {
+fn the_default_increase_bound_keeps_the_contacts_within_a_tenth_of_a_millimetre() {
     let d = SimulationConfig::default().solver.max_penetration_increase;
     assert!(d.is_finite() && d > 0.0);
-    let case = u3l2();
+    let case = case(2, "U3L3").unwrap();
     let base = SimulationConfig {
         level: MeshLevel::Coarse,
         anatomy: straight_backed_lips(),
@@ -111,8 +113,8 @@ fn the_default_increase_bound_keeps_the_lips_within_a_tenth_of_a_millimetre() {
     let mut off = base.clone();
     off.solver.max_penetration_increase = f64::INFINITY;
     let (a, b) = (
-        run_case(&base, &case, 0.005).unwrap(),
-        run_case(&off, &case, 0.005).unwrap(),
+        run_case(&base, &case, 0.01).unwrap(),
+        run_case(&off, &case, 0.01).unwrap(),
     );
     eprintln!(
         "default bound: {:.3} mm ({} sub-steps); unchecked {:.3} mm",

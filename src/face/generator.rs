@@ -160,6 +160,10 @@ pub const MIN_SCALED_JACOBIAN: f64 = 0.02;
 /// 1–2 mm in its incisal third.
 const LOWER_INCISAL_RADIUS_MM: f64 = 1.0;
 
+/// How far (mm) the deep faces may cut into the teeth below the upper incisal edge at rest,
+/// between their nodes: the bound on penetration. Sets [`vestibule_slope`].
+pub const DEEP_CHORD_TOLERANCE_MM: f64 = 0.1;
+
 fn smoothstep(x: f64, a: f64, b: f64) -> f64 {
     let t = ((x - a) / (b - a)).clamp(0.0, 1.0);
     t * t * (3.0 - 2.0 * t)
@@ -221,9 +225,72 @@ fn nearest_line(axis: &[f64], x: f64) -> f64 {
         .unwrap_or(x)
 }
 
+/// The grid row to move to the upper incisal edge's height `e` (mm), and by how much.
+///
+/// The teeth profile bends round the edge (it steps back by the overjet over
+/// [`TEETH_TRANSITION_MM`] below it). Where the deep surface lies on the teeth (lateral of the
+/// margin's clearance), a face between a node row above the edge and one below it passes
+/// behind the edge: with rows at 0 and −4.2 mm round an edge at −2.4 mm, 1.85 mm into the
+/// teeth. So the row nearest the edge, other than the slit (`j0`) and the rim, is moved to it,
+/// by at most half its distance to the neighbouring row it moves towards (a row is never
+/// squeezed onto another). `None` when no row moves.
+fn edge_row(vs: &[f64], j0: usize, e: f64) -> Option<(usize, f64)> {
+    let j = (1..vs.len() - 1)
+        .filter(|&j| j != j0)
+        .min_by(|&a, &b| (vs[a] - e).abs().total_cmp(&(vs[b] - e).abs()))?;
+    let shift = e - vs[j];
+    let room = if shift > 0.0 {
+        vs[j + 1] - vs[j]
+    } else {
+        vs[j] - vs[j - 1]
+    };
+    let shift = shift.clamp(-0.5 * room, 0.5 * room);
+    (shift != 0.0).then_some((j, shift))
+}
+
+/// The steepest backward slope (mm back per mm down) of a straight deep surface leaving the
+/// upper incisal edge that stays within [`DEEP_CHORD_TOLERANCE_MM`] of the teeth.
+///
+/// Below the edge the profile bends back by the overjet over [`TEETH_TRANSITION_MM`]: convex
+/// round the edge, concave into the lower incisors' face. A deep face from a node on the edge
+/// to one lower down on the profile passes behind the bend (on levels 2 and 3, whose next row
+/// lies 1.8 mm below the edge, 0.33 mm into the teeth at rest). Lateral of the margin's
+/// clearance the deep surface therefore spans the step on the line leaving the edge at this
+/// slope until it meets the lower incisors (the tissue bridges the step instead of following
+/// it into the corner; see [`Geometry::vestibule`]): 0.90 on the default anatomy, which meets
+/// the lower incisors 5.6 mm below the edge, so that levels 0 and 1 (next row 6 mm below) have
+/// no node off the teeth. Depth as the contact and the audit measure it: the radial gap over
+/// the gap's gradient. Bisection to 1e-9.
+fn vestibule_slope(teeth: &TeethProfile) -> f64 {
+    let tolerance = DEEP_CHORD_TOLERANCE_MM * 1e-3;
+    let cut = |m: f64| {
+        (1..=300)
+            .map(|i| {
+                let s = teeth.transition * i as f64 / 300.0;
+                let (d, dd, _) = teeth.setback(teeth.edge - s);
+                ((d + m * s) / (1.0 + dd * dd).sqrt()).max(0.0)
+            })
+            .fold(0.0, f64::max)
+    };
+    let (mut lo, mut hi) = (0.0, 2.0 * teeth.overjet / teeth.transition);
+    while hi - lo > 1e-9 {
+        let mid = 0.5 * (lo + hi);
+        if cut(mid) <= tolerance {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    lo
+}
+
 /// The geometry map (u, v, w) [mm] → 3-D position [mm].
 struct Geometry {
     a: AnatomyParams,
+    /// [`vestibule_slope`] of the anatomy's teeth.
+    vestibule_slope: f64,
+    /// The grid height of the row moved to the upper incisal edge ([`edge_row`]), if any.
+    edge_row: Option<f64>,
 }
 
 impl Geometry {
@@ -236,10 +303,21 @@ impl Geometry {
         let t = u / r;
         Vec3::new(r * t.sin(), v, r * t.cos() - r)
     }
-    /// Setback of the deep surface (the lower incisors behind the upper ones).
+    /// Setback of the teeth's labial face (the lower incisors behind the upper ones).
     fn deep_offset(&self, v: f64) -> f64 {
         let e = self.a.upper_incisor_edge_mm;
         -self.a.overjet_mm * (1.0 - smoothstep(v, e - TEETH_TRANSITION_MM, e))
+    }
+    /// How far the deep surface stands in front of the teeth below the upper incisal edge: on
+    /// the line leaving the edge at [`vestibule_slope`] where that lies in front of the step,
+    /// weighted by [`Geometry::lateral`] (between the mouth corners the margin's clearance
+    /// keeps the faces off the edge).
+    fn vestibule(&self, u: f64, v: f64) -> f64 {
+        let e = self.a.upper_incisor_edge_mm;
+        if v >= e {
+            return 0.0;
+        }
+        self.lateral(u) * (-self.vestibule_slope * (e - v) - self.deep_offset(v)).max(0.0)
     }
     /// The lower lip's skin recession ramp, normalised to 1 at the chin groove (v =
     /// −`lower_lip_height_mm`): zero slope at the slit, full slope from one transition height
@@ -292,19 +370,38 @@ impl Geometry {
         if a.margin_teeth_gap_mm == 0.0 && a.lip_margin_taper_mm == 0.0 {
             return 0.0;
         }
-        let u0 = 0.5 * a.mouth_width_mm;
-        let w = a.oo_ring_width_mm;
-        (1.0 - vg.abs() / a.margin_gap_extent_mm).max(0.0) * (1.0 - smoothstep(u.abs(), u0 - w, u0))
+        (1.0 - vg.abs() / a.margin_gap_extent_mm).max(0.0) * (1.0 - self.lateral(u))
+    }
+    /// 0 between the mouth corners less one OO ring, rising smoothly to 1 at the corners and
+    /// beyond: where the margin's clearance from the teeth fades out and the deep surface
+    /// lies on the teeth.
+    fn lateral(&self, u: f64) -> f64 {
+        let u0 = 0.5 * self.a.mouth_width_mm;
+        smoothstep(u.abs(), u0 - self.a.oo_ring_width_mm, u0)
     }
     /// Position of grid point (u, `vg`, w), its height moved to `v` by the rest opening and
-    /// bowed, with the margin's clearance and taper.
+    /// bowed, with the margin's clearance and taper, and the deep surface standing off the
+    /// teeth below the incisal edge ([`Geometry::vestibule`]) except on the edge row, which
+    /// stays on them.
     fn mapped(&self, u: f64, v: f64, vg: f64, w: f64) -> Vec3 {
-        self.position(u, v + self.bow(u, vg), w, self.margin(u, vg))
+        let v = v + self.bow(u, vg);
+        let lift = if self.edge_row == Some(vg) {
+            0.0
+        } else {
+            self.vestibule(u, v)
+        };
+        self.position(u, v, w, self.margin(u, vg), lift)
+    }
+    /// The smooth map the fibres follow: [`Geometry::mapped`] at (u, v, v, w) without the
+    /// deep surface's adjustments to the teeth at rest (the edge row's move and the
+    /// vestibule), which only keep the deep faces out of the teeth.
+    fn design(&self, u: f64, v: f64, w: f64) -> Vec3 {
+        self.position(u, v + self.bow(u, v), w, self.margin(u, v), 0.0)
     }
     /// Position of grid point (u, v, w) with margin weight `m` (see [`Geometry::margin`]).
-    fn position(&self, u: f64, v: f64, w: f64, m: f64) -> Vec3 {
+    fn position(&self, u: f64, v: f64, w: f64, m: f64, lift: f64) -> Vec3 {
         let n = self.normal(u);
-        let deep = self.deep_offset(v) + self.a.margin_teeth_gap_mm * m;
+        let deep = self.deep_offset(v) + lift + self.a.margin_teeth_gap_mm * m;
         let skin = (self.skin_offset(u, v) - self.a.lip_margin_taper_mm * m).max(deep + 2.0);
         let a = &self.a;
         let (deep, skin) = if a.upper_alveolar_setback_mm == 0.0
@@ -350,7 +447,21 @@ fn build_validated(
 ) -> Result<FaceModel, AnatomyError> {
     let a = *anatomy;
     let spec = LevelSpec::of(level);
-    let geo = Geometry { a };
+    let mut geo = Geometry {
+        a,
+        vestibule_slope: 0.0,
+        edge_row: None,
+    };
+    let e = a.upper_incisor_edge_mm;
+    let teeth = TeethProfile {
+        arch_radius: a.arch_radius_mm * 1e-3,
+        overjet: a.overjet_mm * 1e-3,
+        edge: e * 1e-3,
+        transition: TEETH_TRANSITION_MM * 1e-3,
+        incisal_tip: None,
+        upper_slope: geo.upper_slope(),
+    };
+    geo.vestibule_slope = vestibule_slope(&teeth);
     let u0 = 0.5 * a.mouth_width_mm;
     let rw = a.oo_ring_width_mm;
     let gap = a.rest_lip_gap_mm;
@@ -435,6 +546,15 @@ fn build_validated(
     let mut id_lower = vec![usize::MAX; ni * nk];
     let gidx = |i: usize, j: usize, k: usize| (k * nj + j) * ni + i;
     let mut param: Vec<(f64, f64, f64)> = Vec::new(); // (u, v_grid, w) of each face node
+    // The grid row nearest the upper incisal edge is moved to the edge's height where the deep
+    // surface lies on the teeth (see `edge_row`).
+    let edge = edge_row(&vs, j0, a.upper_incisor_edge_mm);
+    geo.edge_row = edge.map(|(j, _)| vs[j]);
+    let geo = geo;
+    let edge_shift = |u: f64, vg: f64| match edge {
+        Some((j, shift)) if vg == vs[j] => shift * geo.lateral(u),
+        _ => 0.0,
+    };
     let place = |u: f64,
                  vg: f64,
                  sign: f64,
@@ -442,7 +562,9 @@ fn build_validated(
                  nodes: &mut Vec<Vec3>,
                  param: &mut Vec<(f64, f64, f64)>| {
         let s = if vg != 0.0 { vg.signum() } else { sign };
-        let v = vg + s * 0.5 * gap * lens(u) * (1.0 - (vg.abs() - hold).max(0.0) / decay).max(0.0);
+        let v = vg
+            + s * 0.5 * gap * lens(u) * (1.0 - (vg.abs() - hold).max(0.0) / decay).max(0.0)
+            + edge_shift(u, vg);
         nodes.push(geo.mapped(u, v, vg, w) * 1e-3);
         param.push((u, vg, w));
         nodes.len() - 1
@@ -628,15 +750,6 @@ fn build_validated(
 
     // Teeth: the analytic incisor/gum surface the deep surface was built on, and two frame nodes
     // on the mandible (in no element) that carry the lower teeth's pose when the jaw moves.
-    let e = a.upper_incisor_edge_mm;
-    let teeth = TeethProfile {
-        arch_radius: a.arch_radius_mm * 1e-3,
-        overjet: a.overjet_mm * 1e-3,
-        edge: e * 1e-3,
-        transition: TEETH_TRANSITION_MM * 1e-3,
-        incisal_tip: None,
-        upper_slope: geo.upper_slope(),
-    };
     let lower_teeth =
         teeth.lower_incisors((e + a.overbite_mm) * 1e-3, LOWER_INCISAL_RADIUS_MM * 1e-3);
     let (upper_incisor, lower_incisor) = a.incisor_points_m();
@@ -699,7 +812,7 @@ fn build_validated(
         });
     }
     let mut fibre = fibre_directions(&a, &element_oo, &element_param, |u, v, w| {
-        geo.mapped(u, v, v, w)
+        geo.design(u, v, w)
     });
     // The marginal rings follow the lip line ([`AnatomyParams::oo_lip_line_rings`]): between
     // the mouth corners, the fibres of their elements run along the element's own rows as
@@ -966,6 +1079,70 @@ mod tests {
                 checked, 2,
                 "one upper and one lower deep margin node on the midline"
             );
+        }
+    }
+
+    #[test]
+    fn the_edge_row_is_the_row_nearest_the_edge_and_never_meets_its_neighbour() {
+        let vs = [-8.4, -4.2, 0.0, 4.2, 8.4];
+        let close = |r: Option<(usize, f64)>, j: usize, shift: f64| {
+            let (rj, rs) = r.unwrap();
+            assert!(rj == j && (rs - shift).abs() < 1e-12, "{r:?}");
+        };
+        close(edge_row(&vs, 2, -2.4), 1, 1.8);
+        close(edge_row(&vs, 2, -6.0), 1, -1.8);
+        // Near the slit the row stops half way to it; the slit and the rim never move.
+        close(edge_row(&vs, 2, -0.5), 1, 2.1);
+        close(edge_row(&vs, 2, 1.0), 3, -2.1);
+        close(edge_row(&vs, 2, -9.0), 1, -2.1);
+        assert_eq!(edge_row(&vs, 2, -4.2), None);
+    }
+
+    #[test]
+    fn lateral_deep_nodes_meet_the_incisal_edge_and_bridge_the_step_below_it() {
+        let a = AnatomyParams::default();
+        let (u0, r) = (0.5 * a.mouth_width_mm, a.arch_radius_mm);
+        let e = a.upper_incisor_edge_mm * 1e-3;
+        // The line from the edge at the vestibule's slope stays within the tolerance of the
+        // teeth; a steeper one does not.
+        let f = build_face(&a, MeshLevel::Default).unwrap();
+        let m = vestibule_slope(&f.teeth);
+        let cut = |m: f64| {
+            (1..=3000)
+                .map(|i| {
+                    let s = f.teeth.transition * i as f64 / 3000.0;
+                    let p = Vec3::new(0.0, e - s, -m * s);
+                    let (g, n, _) = f.teeth.gap(&p);
+                    (-g / n.norm()).max(0.0)
+                })
+                .fold(0.0, f64::max)
+        };
+        let tol = DEEP_CHORD_TOLERANCE_MM * 1e-3;
+        assert!(
+            m > 0.5 && cut(m) <= tol * 1.001 && cut(1.05 * m) > tol,
+            "slope {m}"
+        );
+        for level in MeshLevel::ALL {
+            let f = build_face(&a, level).unwrap();
+            let mut on_edge = 0;
+            let mut off = 0.0f64;
+            for &n in &f.deep_free_nodes {
+                let p = f.mesh.nodes[n];
+                // No deep node lies inside the teeth.
+                assert!(f.teeth.gap(&p).0 > -1e-12, "{level:?}: node {n} at {p:?}");
+                let u = r * (p.x * 1e3).atan2(p.z * 1e3 + r);
+                if u.abs() >= u0 && p.y < e - 1e-9 {
+                    off = off.max(f.teeth.gap(&p).0);
+                }
+                on_edge += usize::from(u.abs() >= u0 && (p.y - e).abs() < 1e-12);
+            }
+            // Every lateral column has its deep node on the edge (two sides, the rim's columns
+            // held); below it the nodes stand off the step on the finer levels only.
+            assert!(on_edge >= 8, "{level:?}: {on_edge} nodes on the edge");
+            match level {
+                MeshLevel::Coarse | MeshLevel::Default => assert!(off < 1e-9, "{level:?}: {off}"),
+                _ => assert!(off > 1e-3, "{level:?}: {off}"),
+            }
         }
     }
 

@@ -11,13 +11,14 @@ instead of listing it here.
 """
 
 KNOWN_DISAGREEMENTS: dict[str, str] = {
-    'T1-M-area-rises-then-falls': 'level 1: A(M1)=8.53, A(M2)=41.17, A(M3)=34.38, A(M4)=43.37',
-    'T1-S-closed-ring-2': 'level 1: S2: W=17.62, H=2.97, A=39.24',
-    'T1-S-no-upper-protrusion': 'level 1: Pu(S1)=0.05, Pu(S2)=0.64, Pu(S3)=1.19, Pu(S4)=1.85',
-    'T1-S-small-opening-ring-3': 'level 1: A(S3)=25.50 mm², expected a small opening 0 < A < 5',
-    'T1-S-small-opening-ring-4': 'level 1: A(S4)=29.11 mm², expected a small opening 0 < A < 5',
-    'T2-Pl>Pu-U3L2': 'level 1: Pl(U3L2)=5.203, Pu(U3L2)=5.933',
-    'T2-Pl>Pu-U4L2': 'level 1: Pl(U4L2)=4.28, Pu(U4L2)=7.22',
-    'T2-lower-outward-U3': 'level 1: Pl(U3L2)=5.20, Pl(U3L3)=7.30; A(U3L2)=21.12, A(U3L3)=16.27',
-    'T2-lower-outward-U4': 'level 1: Pl(U4L2)=4.28, Pl(U4L3)=6.56; A(U4L2)=27.22, A(U4L3)=22.65',
+    'T1-M-area-rises-then-falls': 'level 1: A(M1)=9.40, A(M2)=40.96, A(M3)=33.75, A(M4)=42.82',
+    'T1-S-closed-ring-2': 'level 1: S2: W=17.86, H=2.96, A=39.41',
+    'T1-S-no-upper-protrusion': 'level 1: Pu(S1)=0.01, Pu(S2)=0.65, Pu(S3)=1.18, Pu(S4)=1.90',
+    'T1-S-small-opening-ring-3': 'level 1: A(S3)=25.38 mm², expected a small opening 0 < A < 5',
+    'T1-S-small-opening-ring-4': 'level 1: A(S4)=28.89 mm², expected a small opening 0 < A < 5',
+    'T2-Pl>Pu-U3L2': 'level 1: Pl(U3L2)=5.15, Pu(U3L2)=6.25',
+    'T2-Pl>Pu-U4L2': 'level 1: Pl(U4L2)=4.40, Pu(U4L2)=7.50',
+    'T2-Pl>Pu-U4L3': 'level 1: Pl(U4L3)=6.34, Pu(U4L3)=6.56 (held until session 18: 6.56 > 6.45)',
+    'T2-lower-outward-U3': 'level 1: Pl(U3L2)=5.15, Pl(U3L3)=7.34; A(U3L2)=22.34, A(U3L3)=15.49',
+    'T2-lower-outward-U4': 'level 1: Pl(U4L2)=4.40, Pl(U4L3)=6.34; A(U4L2)=29.61, A(U4L3)=21.73',
 }
