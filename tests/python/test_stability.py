@@ -370,7 +370,9 @@ def test_local_error_control_carries_the_fast_ramp(fmu):
     session 11) that step is halved and the run completes, no accepted internal step beyond the
     bound. Since session 17 (the interior lip-lip contact) the uncontrolled run completes too,
     but only by accepting steps 0.57 mm off (final Pu 5.31 against the controlled 5.48 mm, A
-    17.3 against 19.0 mm²): the control is what keeps the run accurate."""
+    17.3 against 19.0 mm²); on session 18's mesh (the node row on the incisal edge) 0.52 mm off,
+    Pu 5.58 against 5.83 mm, A 18.6 against 20.7 mm². The control is what keeps the run
+    accurate."""
     case = dict(rs.cases(fmu.vars)["anatomy=default (short ramp)"])
     bound = float(fmu.vars["solver.maxStepError"].start)
     assert bound == 0.2, bound
@@ -381,7 +383,7 @@ def test_local_error_control_carries_the_fast_ramp(fmu):
     off = rs.child({"fmu_dir": str(fmu.dir), "level": 0,
                     "case": dict(case, params={**case["params"], "solver.maxStepError": 1e9})})
     assert off["outcome"] in ("OK", "Discard (clean)"), f"{off['outcome']}: {off['detail']}"
-    # Without the control inaccurate steps are accepted (measured 0.57 mm).
+    # Without the control inaccurate steps are accepted (measured 0.52 mm).
     assert off["max_step_error_mm"] > 2 * bound, off["max_step_error_mm"]
     if off["outcome"] == "OK":
         moved = abs(off["final"]["Pu"] - controlled["final"]["Pu"])
