@@ -152,7 +152,7 @@ pub struct AnatomyParams {
     /// the lip line instead of the canonical loop: between the mouth corners, the fibres of
     /// those rings' elements run along the element's own rows as built (the rest opening's
     /// lens, the bow, the arch); the outer rings and the corners keep the canonical loop's rule
-    /// (MODEL.md, [`crate::face::fibres`]). 0 is that rule everywhere. Default 1: the marginal
+    /// (MODEL.md, [`crate::face::fibre_directions`]). 0 is that rule everywhere. Default 1: the marginal
     /// ring, the pars marginalis, which runs along the vermilion. Why: the canonical loop (a
     /// superellipse through rings 2–3) leaves the ring-1 fibres nearly horizontal where the
     /// margin curves down to the rest opening's ends (up to 15.5° off the margin at level 1),

@@ -3,7 +3,7 @@
 //! Node order within an element follows VTK's hexahedron (cell type 12): nodes 0–3 go
 //! counter-clockwise around the bottom face (seen from outside along −ζ... i.e. the face at ζ = −1),
 //! nodes 4–7 likewise on the top face, node i+4 above node i. In the reference element node k sits
-//! at (ξ, η, ζ) = HEX_NODE_COORDS[k].
+//! at (ξ, η, ζ) = `HEX_NODE_COORDS[k]`.
 
 use crate::Vec3;
 use std::collections::BTreeMap;

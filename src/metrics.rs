@@ -251,7 +251,7 @@ fn bin_of(xs: f64, x_lo: f64, nbins: usize) -> usize {
 /// (node indices into `x`, metres) on the x–y plane.
 ///
 /// Each scan line first looks only at the triangles whose y range meets a window of
-/// ±[`WINDOW_MM`] around the previous line's gap, and falls back to all triangles of its x bin
+/// ±`WINDOW_MM` around the previous line's gap, and falls back to all triangles of its x bin
 /// when that is not conclusive; the result is the same as merging all triangles on every line.
 pub fn frontal_opening(
     x: &[Vec3],

@@ -1,7 +1,7 @@
 //! Scenes and experiments as data.
 //!
 //! A [`SceneSpec`] says which bodies, muscles and contacts exist; a simulation builds only what it
-//! names. An [`Experiment`] is a list of [`Case`]s: a scene plus activation profiles.
+//! names. An experiment ([`experiment`]) is a list of [`Case`]s: a scene plus activation profiles.
 
 use std::fmt;
 

@@ -268,7 +268,7 @@ impl Instance {
     /// `fmi2SetDebugLogging` as FMI 2.0 §2.1.5 words it: `loggingOn` false switches debug
     /// logging off; true with no categories switches every category on, and true with categories
     /// logs only those. An unknown category is an error and changes nothing. (Errors are logged
-    /// whatever this says: [`Instance::logs`].)
+    /// whatever this says: `Instance::logs`.)
     pub fn set_debug_logging(&mut self, on: bool, categories: &[&str]) -> Status {
         let mut idx = Vec::with_capacity(categories.len());
         for c in categories {

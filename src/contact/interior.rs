@@ -9,7 +9,7 @@
 //! - **Where.** A slave node is in contact only while it lies inside one of the master elements
 //!   (the trilinear map inverted by Newton, the audit's test; faces included, so that a node on
 //!   a face between two master elements or on the half model's symmetry plane is caught) and
-//!   deeper than [`super::audit::TOUCHING`] below the master's exterior. The test needs no
+//!   deeper than `audit::TOUCHING` (1 pm) below the master's exterior. The test needs no
 //!   surface normal, so it is unambiguous where the two lips' surfaces coincide at rest (the
 //!   margins, cut from each other) and fold (the ends of the rest lens), which a signed
 //!   closest-point gap is not; and a node in front of or behind the other lip is simply
