@@ -160,8 +160,11 @@ pub const MIN_SCALED_JACOBIAN: f64 = 0.02;
 /// 1–2 mm in its incisal third.
 const LOWER_INCISAL_RADIUS_MM: f64 = 1.0;
 
-/// How far (mm) the deep faces may cut into the teeth below the upper incisal edge at rest,
-/// between their nodes: the bound on penetration. Sets [`vestibule_slope`].
+/// How far (mm) the deep surface's line below the upper incisal edge (the vestibule, see
+/// [`vestibule_slope`]) may cut into the teeth: the bound on penetration. It bounds
+/// that line, not every face between nodes; what the faces cut at rest is the audit's
+/// measurement (`tests/penetration_audit.rs`: at most 0.075 mm on levels 1–3 of the default
+/// anatomy, 0.34 mm on level 0).
 pub const DEEP_CHORD_TOLERANCE_MM: f64 = 0.1;
 
 fn smoothstep(x: f64, a: f64, b: f64) -> f64 {
@@ -234,6 +237,15 @@ fn nearest_line(axis: &[f64], x: f64) -> f64 {
 /// teeth. So the row nearest the edge, other than the slit (`j0`) and the rim, is moved to it,
 /// by at most half its distance to the neighbouring row it moves towards (a row is never
 /// squeezed onto another). `None` when no row moves.
+///
+/// Known limitation (session 18's review): the moved row is exempt from the vestibule
+/// ([`Geometry::mapped`]), so where it stops short of the edge (in the ramp of
+/// [`Geometry::lateral`], or clamped when the edge lies within half a row of the slit) it
+/// stays on the teeth below the edge and its faces cut in: at level 1, 0.35 mm for
+/// `upperIncisorEdge` 0 and 0.80 mm for −1 (0.11 and 0.53 mm if it is lifted too), against
+/// 0.066 mm on the default anatomy. Lifting it moves the default runs by up to 0.4 mm and
+/// takes two threshold scenarios off their thresholds (`tests/cli.rs`, `tests/half_model.rs`);
+/// left for a session that re-establishes them.
 fn edge_row(vs: &[f64], j0: usize, e: f64) -> Option<(usize, f64)> {
     let j = (1..vs.len() - 1)
         .filter(|&j| j != j0)
@@ -254,7 +266,7 @@ fn edge_row(vs: &[f64], j0: usize, e: f64) -> Option<(usize, f64)> {
 /// Below the edge the profile bends back by the overjet over [`TEETH_TRANSITION_MM`]: convex
 /// round the edge, concave into the lower incisors' face. A deep face from a node on the edge
 /// to one lower down on the profile passes behind the bend (on levels 2 and 3, whose next row
-/// lies 1.8 mm below the edge, 0.33 mm into the teeth at rest). Lateral of the margin's
+/// lies 1.8 mm below the edge, 0.33 mm into the teeth at rest as the audit measured it). Lateral of the margin's
 /// clearance the deep surface therefore spans the step on the line leaving the edge at this
 /// slope until it meets the lower incisors (the tissue bridges the step instead of following
 /// it into the corner; see [`Geometry::vestibule`]): 0.90 on the default anatomy, which meets
@@ -1125,20 +1137,29 @@ mod tests {
         for level in MeshLevel::ALL {
             let f = build_face(&a, level).unwrap();
             let mut on_edge = 0;
+            let mut columns = std::collections::BTreeSet::new();
             let mut off = 0.0f64;
             for &n in &f.deep_free_nodes {
                 let p = f.mesh.nodes[n];
                 // No deep node lies inside the teeth.
                 assert!(f.teeth.gap(&p).0 > -1e-12, "{level:?}: node {n} at {p:?}");
                 let u = r * (p.x * 1e3).atan2(p.z * 1e3 + r);
-                if u.abs() >= u0 && p.y < e - 1e-9 {
+                if u.abs() < u0 {
+                    continue;
+                }
+                columns.insert((u * 1e6).round() as i64);
+                if p.y < e - 1e-9 {
                     off = off.max(f.teeth.gap(&p).0);
                 }
-                on_edge += usize::from(u.abs() >= u0 && (p.y - e).abs() < 1e-12);
+                on_edge += usize::from((p.y - e).abs() < 1e-12);
             }
-            // Every lateral column has its deep node on the edge (two sides, the rim's columns
-            // held); below it the nodes stand off the step on the finer levels only.
-            assert!(on_edge >= 8, "{level:?}: {on_edge} nodes on the edge");
+            // Every lateral column has its deep node on the edge; below it the nodes stand off
+            // the step on the finer levels only.
+            assert!(
+                on_edge == columns.len() && on_edge >= 8,
+                "{level:?}: {on_edge} nodes on the edge, {} lateral columns",
+                columns.len()
+            );
             match level {
                 MeshLevel::Coarse | MeshLevel::Default => assert!(off < 1e-9, "{level:?}: {off}"),
                 _ => assert!(off > 1e-3, "{level:?}: {off}"),
