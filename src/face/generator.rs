@@ -301,8 +301,9 @@ struct Geometry {
     a: AnatomyParams,
     /// [`vestibule_slope`] of the anatomy's teeth.
     vestibule_slope: f64,
-    /// The grid height of the row moved to the upper incisal edge ([`edge_row`]), if any.
-    edge_row: Option<f64>,
+    /// The grid height of the row moved to the upper incisal edge and its shift there
+    /// ([`edge_row`]), if any.
+    edge_row: Option<(f64, f64)>,
 }
 
 impl Geometry {
@@ -391,16 +392,17 @@ impl Geometry {
         let u0 = 0.5 * self.a.mouth_width_mm;
         smoothstep(u.abs(), u0 - self.a.oo_ring_width_mm, u0)
     }
-    /// Position of grid point (u, `vg`, w), its height moved to `v` by the rest opening and
-    /// bowed, with the margin's clearance and taper, and the deep surface standing off the
-    /// teeth below the incisal edge ([`Geometry::vestibule`]) except on the edge row, which
-    /// stays on them.
+    /// Position of grid point (u, `vg`, w), its height moved to `v` by the rest opening, onto
+    /// the incisal edge on the edge row (weighted by [`Geometry::lateral`]) and bowed, with the
+    /// margin's clearance and taper, and the deep surface standing off the teeth below the
+    /// incisal edge ([`Geometry::vestibule`]) except on the edge row, which stays on them.
     fn mapped(&self, u: f64, v: f64, vg: f64, w: f64) -> Vec3 {
-        let v = v + self.bow(u, vg);
-        let lift = if self.edge_row == Some(vg) {
-            0.0
-        } else {
-            self.vestibule(u, v)
+        let (v, lift) = match self.edge_row {
+            Some((row, shift)) if row == vg => (v + shift * self.lateral(u) + self.bow(u, vg), 0.0),
+            _ => {
+                let v = v + self.bow(u, vg);
+                (v, self.vestibule(u, v))
+            }
         };
         self.position(u, v, w, self.margin(u, vg), lift)
     }
@@ -559,14 +561,9 @@ fn build_validated(
     let gidx = |i: usize, j: usize, k: usize| (k * nj + j) * ni + i;
     let mut param: Vec<(f64, f64, f64)> = Vec::new(); // (u, v_grid, w) of each face node
     // The grid row nearest the upper incisal edge is moved to the edge's height where the deep
-    // surface lies on the teeth (see `edge_row`).
-    let edge = edge_row(&vs, j0, a.upper_incisor_edge_mm);
-    geo.edge_row = edge.map(|(j, _)| vs[j]);
+    // surface lies on the teeth (see `edge_row`, applied in `Geometry::mapped`).
+    geo.edge_row = edge_row(&vs, j0, a.upper_incisor_edge_mm).map(|(j, shift)| (vs[j], shift));
     let geo = geo;
-    let edge_shift = |u: f64, vg: f64| match edge {
-        Some((j, shift)) if vg == vs[j] => shift * geo.lateral(u),
-        _ => 0.0,
-    };
     let place = |u: f64,
                  vg: f64,
                  sign: f64,
@@ -574,9 +571,7 @@ fn build_validated(
                  nodes: &mut Vec<Vec3>,
                  param: &mut Vec<(f64, f64, f64)>| {
         let s = if vg != 0.0 { vg.signum() } else { sign };
-        let v = vg
-            + s * 0.5 * gap * lens(u) * (1.0 - (vg.abs() - hold).max(0.0) / decay).max(0.0)
-            + edge_shift(u, vg);
+        let v = vg + s * 0.5 * gap * lens(u) * (1.0 - (vg.abs() - hold).max(0.0) / decay).max(0.0);
         nodes.push(geo.mapped(u, v, vg, w) * 1e-3);
         param.push((u, vg, w));
         nodes.len() - 1
