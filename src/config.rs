@@ -111,8 +111,9 @@ pub struct SolverSettings {
     ///
     /// Limit: an iterated step is accepted on the contact, inversion and volume checks and the
     /// local error bound. With the error bound off (`max_step_error` = ∞) there is nothing left
-    /// to catch an inaccurate one, and a scenario that plain halving completes at depth 12 fails
-    /// with it (`tests/cli.rs`).
+    /// to catch an inaccurate one: jaw16 at level 0 with 50 ms steps is then refused with the
+    /// iteration and without it (at depth 8 and 12), and completes with the bound on
+    /// (`tests/cli.rs`).
     pub contact_iterations: usize,
     /// Linearly implicit step: how many times a solve that ends deeper than `max_penetration` (or
     /// deepens a contact point by more than `max_penetration_increase`) updates the contact

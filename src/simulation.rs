@@ -7,8 +7,8 @@ use crate::Vec3;
 use crate::config::SimulationConfig;
 use crate::contact::audit::LipSides;
 use crate::contact::{
-    ContactParams, InteriorContact, Overlap, PairedNodeContact, PenetrationAudit, TeethContact,
-    TeethRange,
+    ContactParams, InteriorContact, LatticeRule, Overlap, PairedNodeContact, PenetrationAudit,
+    SurfacePoint, TeethContact, TeethRange,
 };
 use crate::face::{FaceModel, NodeRole, build_face_part};
 use crate::fem::{
@@ -373,13 +373,19 @@ pub fn lip_interior_contacts(face: &FaceModel, cp: ContactParams) -> Vec<Interio
         .collect()
 }
 
+/// The teeth contacts' penalty over [`ContactParams::penalty`] (see [`teeth_slave_points`]).
+const TEETH_PENALTY_FACTOR: f64 = 4.0;
+
 /// The lip–teeth contacts of a scene: one skull-fixed surface with the jaw at rest; with a
 /// dynamic jaw the skull-fixed upper incisors and the lower incisors that move with the mandible.
 pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) -> Vec<TeethContact> {
     let rest = &face.mesh.nodes;
     let mut out = Vec::new();
-    let slaves = face.deep_free_nodes.clone();
-    let areas: Vec<f64> = slaves.iter().map(|&n| face.node_area[n]).collect();
+    let (slaves, areas) = teeth_slave_points(face);
+    let cp = ContactParams {
+        penalty: cp.penalty * TEETH_PENALTY_FACTOR,
+        ..cp
+    };
     // With the jaw at rest the upper and lower teeth are one skull-fixed surface; with a
     // dynamic jaw the lower incisors are a second surface that moves with the mandible.
     let edge = face.teeth.edge;
@@ -400,46 +406,136 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
         // experiment 3.)
         let [a, b] = face.jaw_frame_nodes;
         let frame = Some(([a, b], [rest[a], rest[b]]));
-        let (lo_n, lo_a): (Vec<usize>, Vec<f64>) = slaves
+        let (lo_n, lo_a): (Vec<SurfacePoint>, Vec<f64>) = slaves
             .iter()
             .zip(&areas)
-            .filter(|&(&n, _)| rest[n].y < 0.0)
-            .map(|(&n, &ar)| (n, ar))
+            .filter(|&(p, _)| p.position(rest).y < 0.0)
+            .map(|(&p, &ar)| (p, ar))
             .unzip();
         let upper = TeethRange {
             y_min: edge - face.teeth.transition,
             y_max: f64::INFINITY,
         };
-        out.push(TeethContact::new(
-            "lips-upper-teeth",
-            slaves.clone(),
-            &areas,
-            face.teeth,
-            upper,
-            None,
-            cp,
-        ));
-        out.push(TeethContact::new(
-            "lips-lower-teeth",
-            lo_n,
-            &lo_a,
-            face.lower_teeth,
-            all,
-            frame,
-            cp,
-        ));
+        out.push(
+            TeethContact::on_points(
+                "lips-upper-teeth",
+                slaves.clone(),
+                &areas,
+                face.teeth,
+                upper,
+                None,
+                cp,
+            )
+            .with_rest_offsets(rest),
+        );
+        out.push(
+            TeethContact::on_points(
+                "lips-lower-teeth",
+                lo_n,
+                &lo_a,
+                face.lower_teeth,
+                all,
+                frame,
+                cp,
+            )
+            .with_rest_offsets(rest),
+        );
     } else {
-        out.push(TeethContact::new(
-            "lips-teeth",
-            slaves,
-            &areas,
-            face.teeth,
-            all,
-            None,
-            cp,
-        ));
+        out.push(
+            TeethContact::on_points("lips-teeth", slaves, &areas, face.teeth, all, None, cp)
+                .with_rest_offsets(rest),
+        );
     }
     out
+}
+
+/// The slave points of the lip–teeth contacts and their tributary areas (m²).
+///
+/// Every free deep node, and on each quad of the sliding deep surface (four free deep nodes)
+/// its edge midpoints and centre: the surface's nodes against a convex tooth keep the nodes
+/// out, and a 4 mm face between them would cut its chord through the curved incisal region
+/// (the audit measured up to 1.2 mm in the runs); halving the spacing quarters that chord's
+/// sag. Areas are those of the refined lattice: each quad's four sub-quads (by its edge
+/// midpoints and centre) give a quarter of their rest area to each of their corners, in place
+/// of the quad's quarter to each node, so the surface's total stiffness ε·A is unchanged and
+/// the pressure a given penetration makes is the same as the nodes alone gave. A quad with an
+/// attached node is not sliding: its free nodes keep their quarter of it.
+pub fn teeth_slave_points(face: &FaceModel) -> (Vec<SurfacePoint>, Vec<f64>) {
+    let rest = &face.mesh.nodes;
+    let mut index = vec![usize::MAX; rest.len()];
+    let mut points = Vec::new();
+    let mut areas = Vec::new();
+    for &n in &face.deep_free_nodes {
+        index[n] = points.len();
+        points.push(SurfacePoint::node(n));
+        areas.push(face.node_area[n]);
+    }
+    let rule = LatticeRule::for_teeth(&[face.teeth, face.lower_teeth]);
+    let mut edges: std::collections::HashMap<(usize, usize, usize, usize), usize> =
+        Default::default();
+    for q in face
+        .boundary_quads
+        .iter()
+        .filter(|q| q.iter().all(|&m| index[m] != usize::MAX))
+    {
+        let n = rule.divisions(rest, q);
+        // Lattice (i, j) ∈ {0..=N}² of the quad; its corners in cyclic order.
+        let corner = [(0, 0), (n, 0), (n, n), (0, n)];
+        let quad_area = 0.5
+            * (rest[q[2]] - rest[q[0]])
+                .cross(&(rest[q[3]] - rest[q[1]]))
+                .norm();
+        let mut slot = vec![vec![usize::MAX; n + 1]; n + 1];
+        for (k, &(i, j)) in corner.iter().enumerate() {
+            slot[i][j] = index[q[k]];
+            areas[index[q[k]]] -= quad_area / 4.0;
+        }
+        let param = |i: usize, j: usize| (i as f64 / n as f64, j as f64 / n as f64);
+        for k in 0..4 {
+            let (a, b) = (q[k], q[(k + 1) % 4]);
+            let (i0, j0) = corner[k];
+            let (i1, j1) = corner[(k + 1) % 4];
+            for m in 1..n {
+                // The m-th point from a towards b, keyed from the edge's lower-numbered node.
+                let key = if a < b {
+                    (a, b, m, n)
+                } else {
+                    (b, a, n - m, n)
+                };
+                let i = (i0 * (n - m) + i1 * m) / n;
+                let j = (j0 * (n - m) + j1 * m) / n;
+                let id = *edges.entry(key).or_insert_with(|| {
+                    let (s, t) = param(i, j);
+                    points.push(SurfacePoint::bilinear(*q, s, t));
+                    areas.push(0.0);
+                    points.len() - 1
+                });
+                slot[i][j] = id;
+            }
+        }
+        for (i, row) in slot.iter_mut().enumerate().take(n).skip(1) {
+            for (j, id) in row.iter_mut().enumerate().take(n).skip(1) {
+                let (s, t) = param(i, j);
+                *id = points.len();
+                points.push(SurfacePoint::bilinear(*q, s, t));
+                areas.push(0.0);
+            }
+        }
+        let at = |(i, j): (usize, usize)| points[slot[i][j]].position(rest);
+        for i in 0..n {
+            for j in 0..n {
+                let sub = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
+                let ar = 0.5
+                    * (at(sub[2]) - at(sub[0]))
+                        .cross(&(at(sub[3]) - at(sub[1])))
+                        .norm();
+                for (a, b) in sub {
+                    areas[slot[a][b]] += ar / 4.0;
+                }
+            }
+        }
+    }
+    (points, areas)
 }
 
 /// The lip metrics of a face: the mouth centre is the margin node pairs nearest the midline.

@@ -37,7 +37,7 @@ fn jaw16<'a>(extra: &[&'a str]) -> Vec<&'a str> {
 
 #[test]
 fn contact_iterations_augmentations_and_step_options_reach_the_solver() {
-    let base = jaw16(&["--level", "0", "--step-ms", "20", "--comm-ms", "20"]);
+    let base = jaw16(&["--level", "0", "--step-ms", "50", "--comm-ms", "50"]);
     let default = one_case(&base);
     let mut plain = base.clone();
     plain.extend(["--contact-iterations", "0"]);
@@ -46,52 +46,47 @@ fn contact_iterations_augmentations_and_step_options_reach_the_solver() {
     let (plain, aug) = (one_case(&plain), one_case(&with_pass));
     let solves = |c: &serde_json::Value| c["factorizations"].as_u64().unwrap();
     let (p, i, a) = (solves(&plain), solves(&default), solves(&aug));
-    // 20 ms steps: plain rejection halves some of them where the lower lip meets the moving
-    // lower teeth; the default contact iteration, or one multiplier pass, carries most.
-    // Measured in session 12: 101 solves plain (38 halvings), 53 with the iteration (11), 48
-    // with the pass (10). (Session 8: 51 plain, 35 with the pass; U3L2, this test's scene until
-    // then: 77 / 137 on the session-6 anatomy; on the session-8 anatomy no 20 ms step of it
-    // halves.)
+    // 50 ms steps: plain rejection halves some of them where the lips slide over the incisal
+    // crest and meet the moving lower teeth; the default contact iteration, or one multiplier
+    // pass, carries more of them. Measured in session 19 (the teeth contact's slave lattice):
+    // 54 solves plain, 44 with the iteration, 45 with the pass. Until then the scenario was
+    // 20 ms steps (session 12: 101 / 53 / 48), which no longer halve at all (29 solves each).
     assert!(i < p, "{i} factorisations with the iteration, {p} without");
     assert!(a < p, "{a} factorisations with the pass, {p} without");
     assert!(
-        a.min(i) >= 25,
-        "{a}, {i}: fewer solves than 20 ms steps in 500 ms"
+        a.min(i) >= 10,
+        "{a}, {i}: fewer solves than 50 ms steps in 500 ms"
     );
 }
 
 #[test]
-fn the_local_error_control_or_deeper_halving_carries_steps_that_fail_without() {
-    // Measured in sessions 9 and 10: with the deep attachments' edges at 21 / 21 mm (the
-    // defaults are 20.9 / 21.2) and the local error control off, one 10 ms step of jaw16 is
-    // accepted with a 1.1 mm error estimate; the next holds a cascade of lips–upper-teeth
-    // contact onsets that eight halvings do not resolve; twelve do (142 solves). With the
-    // default control (0.5 mm) the inaccurate step is halved and the run takes 52 solves.
-    // Without the error control the default contact iteration (session 12) fails even at depth
-    // 12 (lips–upper-teeth 0.505 mm deep): it accepts steps that plain halving would have split,
-    // and without the control nothing checks their error. So the runs without the control here
-    // halve plainly.
-    let base = jaw16(&[
-        "--anatomy",
-        "maxillaAttachmentHeight=21",
-        "--anatomy",
-        "mandibleAttachmentDepth=21",
-    ]);
+fn the_local_error_control_carries_steps_that_fail_without() {
+    // Measured in session 19: jaw16 at the coarse level with 50 ms steps. With the local error
+    // control off, a step is accepted with its error unchecked and a later one runs the lips
+    // into the upper teeth beyond what halving resolves: refused with the contact iteration
+    // (0.88 mm, solver.maxPenetration), without it (0.62 mm) and without it at depth 12 (a
+    // point deepens 0.04 -> 0.145 mm in one step, solver.maxPenetrationIncrease). With the
+    // default control (0.5 mm) the inaccurate steps are halved and the run takes 44 solves.
+    // (Sessions 9-18 used jaw16 at 10 ms with the deep attachments' edges at 21 / 21 mm, where
+    // depth 12 also carried the run; with the slave lattice that run halves no step.)
+    let base = jaw16(&["--level", "0", "--step-ms", "50", "--comm-ms", "50"]);
     let mut off = base.clone();
-    off.extend(["--max-step-error-mm", "inf", "--contact-iterations", "0"]);
-    let out = lipjaw(&off);
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(
-        !out.status.success() && err.contains("maxPenetrationIncrease"),
-        "the scenario no longer exhausts the default halvings: {err}"
-    );
-    let mut deeper = off.clone();
+    off.extend(["--max-step-error-mm", "inf"]);
+    let mut plain_off = off.clone();
+    plain_off.extend(["--contact-iterations", "0"]);
+    let mut deeper = plain_off.clone();
     deeper.extend(["--max-substep-depth", "12"]);
-    let controlled = one_case(&base);
-    for c in [one_case(&deeper), controlled.clone()] {
-        let jaw = c["jaw_opening"].as_f64().unwrap();
-        assert!((jaw - 16.0).abs() < 0.5, "jaw opening {jaw} mm");
+    for args in [&off, &plain_off, &deeper] {
+        let out = lipjaw(args);
+        let err = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            !out.status.success() && err.contains("maxPenetration"),
+            "{args:?}: the scenario no longer fails without the error control: {err}"
+        );
     }
+    let controlled = one_case(&base);
+    let jaw = controlled["jaw_opening"].as_f64().unwrap();
+    assert!((jaw - 16.0).abs() < 0.5, "jaw opening {jaw} mm");
     let solves = controlled["newton_iterations"].as_u64().unwrap();
     assert!(solves < 80, "{solves} solves with the error control");
     let worst = controlled["max_step_error_mm"].as_f64().unwrap();

@@ -96,12 +96,13 @@ fn experiments_1_and_2_reproduce_the_findings_or_report_the_disagreement() {
         );
         let m = &r.metrics;
         assert!(m.closed == (m.opening_area_mm2 == 0.0));
-        // The audit in the deformed mesh (not the contacts' own gaps): no lip slips through a
-        // tooth. Its deep faces chord across the incisal edge's rounding between the nodes the
-        // contact holds, by up to 1.1 mm more than at rest (1.7 mm at rest); a lip through or
-        // behind an incisor would be several millimetres.
+        // The audit in the deformed mesh (not the contacts' own gaps), probing the deep faces
+        // between the teeth contact's slave points: the 0.1 mm beyond the rest chords.
+        // With the nodes alone as slaves the faces chorded across the incisal crest by up to
+        // 1.24 mm more than at rest (U4L2, session 18); with the slave lattice (session 19) every
+        // run stays within 0.09 mm (U3L3 0.090, D4 0.081 mm).
         assert!(
-            r.max_overlap.lip_teeth_beyond_rest_mm < 1.5,
+            r.max_overlap.lip_teeth_beyond_rest_mm <= 0.1,
             "{}: lips {:.3} mm into the teeth beyond their rest chords",
             r.name,
             r.max_overlap.lip_teeth_beyond_rest_mm

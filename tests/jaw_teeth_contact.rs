@@ -6,7 +6,7 @@
 use lipjaw::Vec3;
 use lipjaw::anatomy::AnatomyParams;
 use lipjaw::config::MeshLevel;
-use lipjaw::contact::{ContactParams, TeethContact};
+use lipjaw::contact::{ContactParams, SurfacePoint, TeethContact};
 use lipjaw::face::{FaceModel, build_face};
 use lipjaw::fem::ForceContributor;
 use lipjaw::jaw::{JawParams, Mandible};
@@ -42,6 +42,13 @@ fn a_node_coming_back_over_the_lower_incisor_tip_does_not_start_inside_them() {
     let tip = (a.upper_incisor_edge_mm + a.overbite_mm) * 1e-3;
     let labial = -a.overjet_mm * 1e-3; // the lower incisors' labial face at the midline
     let node = lower_lip_node(&face);
+    // The node's own slave point: the lattice points between it and its neighbours cut through
+    // the teeth as this one node is moved alone.
+    let own = lower
+        .slave_points()
+        .iter()
+        .position(|p| *p == SurfacePoint::node(node))
+        .expect("the node is a slave point");
     for (s, theta) in [(0.0, 0.0), (0.002, 0.1), (0.005, 0.2), (0.008, 0.3)] {
         let pose = jaw.pose(&[s, theta]);
         let moved = |p: Vec3| (pose * Point3::from(p)).coords;
@@ -58,7 +65,7 @@ fn a_node_coming_back_over_the_lower_incisor_tip_does_not_start_inside_them() {
             for k in 0..=60 {
                 let y = tip + 1.5e-3 - k as f64 * 5e-5;
                 x[node] = moved(Vec3::new(0.0, y, depth));
-                let pen = lower.max_penetration(&x);
+                let pen = lower.penetrations(&x)[own];
                 if folded {
                     assert!(
                         (pen - prev).abs() < 1e-4,

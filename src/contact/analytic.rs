@@ -127,6 +127,17 @@ impl TeethProfile {
         )
     }
 
+    /// The largest curvature (1/m) of the profile's vertical section: the overjet setback's
+    /// ends, 6·overjet/transition², or the recession's onset above the edge, slope/transition;
+    /// with an [`IncisalTip`] (a plate) its rounding, 1/radius.
+    pub fn max_curvature(&self) -> f64 {
+        if let Some(tip) = self.incisal_tip {
+            return 1.0 / tip.radius;
+        }
+        let t = self.transition;
+        (6.0 * self.overjet / (t * t)).max(self.upper_slope / t)
+    }
+
     /// The lower incisors alone (the row that moves with the mandible): this profile's lower
     /// labial face, radius R − overjet, as a plate ending at height `tip` in an incisal edge
     /// rounded with `radius` (m). Carrying the full profile on the jaw frame instead would put a
@@ -204,12 +215,67 @@ pub struct TeethRange {
     pub y_max: f64,
 }
 
-/// Deep face nodes against the upper or lower teeth (see the module docs).
+/// A slave point of a contact: a node, or a point of an exterior quad interpolated from its
+/// corner nodes with bilinear weights (nodes of zero weight left out).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SurfacePoint {
+    nodes: [usize; 4],
+    weights: [f64; 4],
+    len: usize,
+}
+
+impl SurfacePoint {
+    /// The node `n` itself.
+    pub fn node(n: usize) -> Self {
+        Self {
+            nodes: [n; 4],
+            weights: [1.0, 0.0, 0.0, 0.0],
+            len: 1,
+        }
+    }
+
+    /// The point at parameters (s, t) ∈ [0, 1]² of the quad `quad` (corners in cyclic order:
+    /// weights (1 − s)(1 − t), s(1 − t), st, (1 − s)t).
+    pub fn bilinear(quad: [usize; 4], s: f64, t: f64) -> Self {
+        let w = [(1.0 - s) * (1.0 - t), s * (1.0 - t), s * t, (1.0 - s) * t];
+        let mut p = Self {
+            nodes: [quad[0]; 4],
+            weights: [0.0; 4],
+            len: 0,
+        };
+        for (&n, &wi) in quad.iter().zip(&w) {
+            if wi != 0.0 {
+                p.nodes[p.len] = n;
+                p.weights[p.len] = wi;
+                p.len += 1;
+            }
+        }
+        p
+    }
+
+    /// The nodes of nonzero weight and their weights.
+    pub fn terms(&self) -> impl Iterator<Item = (usize, f64)> + '_ {
+        self.nodes[..self.len]
+            .iter()
+            .copied()
+            .zip(self.weights[..self.len].iter().copied())
+    }
+
+    /// The point's position in the posture `x`.
+    pub fn position(&self, x: &[Vec3]) -> Vec3 {
+        self.terms().map(|(n, w)| x[n] * w).sum()
+    }
+}
+
+/// Deep face points against the upper or lower teeth (see the module docs).
 pub struct TeethContact {
     name: String,
-    slaves: Vec<usize>,
+    slaves: Vec<SurfacePoint>,
     k: Vec<f64>,
     lambda: Vec<f64>,
+    /// Each slave's gap at rest where it starts inside the teeth (≤ 0), else 0: the zero of its
+    /// gap ([`TeethContact::with_rest_offsets`]).
+    rest_gap: Vec<f64>,
     profile: TeethProfile,
     range: TeethRange,
     /// Two mandible-attached nodes (a, b) and their rest positions, when the teeth move.
@@ -217,6 +283,19 @@ pub struct TeethContact {
     delta: f64,
     augmented: bool,
 }
+
+/// The pose of the teeth moving with the frame nodes: current `a`, rest `a0`, the rotation's
+/// transpose Rᵀ(θ), dRᵀ/dθ and ∂θ/∂a = −∂θ/∂b.
+struct MovingPose {
+    a: Vec3,
+    a0: Vec3,
+    rt: Mat3,
+    drt: Mat3,
+    dtheta: Vec3,
+}
+
+/// The pose of the teeth: `None` when they are fixed.
+type Pose = Option<MovingPose>;
 
 /// A point in the teeth frame with the derivatives of the map from world to frame.
 struct FramePoint {
@@ -228,8 +307,9 @@ struct FramePoint {
 }
 
 impl TeethContact {
-    /// Builds the contact. `areas[i]` is the tributary area (m²) of `slaves[i]`; `frame` the
-    /// two mandible-attached nodes and their rest positions when the teeth move with the jaw.
+    /// Builds the contact with slave nodes. `areas[i]` is the tributary area (m²) of
+    /// `slaves[i]`; `frame` the two mandible-attached nodes and their rest positions when the
+    /// teeth move with the jaw.
     pub fn new(
         name: impl Into<String>,
         slaves: Vec<usize>,
@@ -239,10 +319,25 @@ impl TeethContact {
         frame: Option<([usize; 2], [Vec3; 2])>,
         params: ContactParams,
     ) -> Self {
+        let points = slaves.into_iter().map(SurfacePoint::node).collect();
+        Self::on_points(name, points, areas, profile, range, frame, params)
+    }
+
+    /// Builds the contact with slave points (nodes or points of quads); `areas[i]` is the
+    /// tributary area (m²) of `points[i]`.
+    pub fn on_points(
+        name: impl Into<String>,
+        slaves: Vec<SurfacePoint>,
+        areas: &[f64],
+        profile: TeethProfile,
+        range: TeethRange,
+        frame: Option<([usize; 2], [Vec3; 2])>,
+        params: ContactParams,
+    ) -> Self {
         assert_eq!(
             areas.len(),
             slaves.len(),
-            "one tributary area per slave node"
+            "one tributary area per slave point"
         );
         let k = areas.iter().map(|a| params.penalty * a.max(1e-8)).collect();
         let n = slaves.len();
@@ -251,6 +346,7 @@ impl TeethContact {
             slaves,
             k,
             lambda: vec![0.0; n],
+            rest_gap: vec![0.0; n],
             profile,
             range,
             frame,
@@ -259,16 +355,31 @@ impl TeethContact {
         }
     }
 
-    /// Rotation about the lateral axis taking the rest frame direction to the current one.
-    fn to_frame(&self, p: &Vec3, a: Vec3, b: Vec3) -> FramePoint {
-        let Some((_, [a0, b0])) = self.frame else {
-            return FramePoint {
-                local: *p,
-                dp: Mat3::identity(),
-                da: Mat3::zeros(),
-                db: Mat3::zeros(),
-            };
-        };
+    /// The slave points, in the order of [`ForceContributor::penetrations`].
+    pub fn slave_points(&self) -> &[SurfacePoint] {
+        &self.slaves
+    }
+
+    /// Measures each slave's gap from its depth in the teeth at `rest` where it starts inside
+    /// them, so that the rest posture is free of contact forces. The mesh's nodes lie on the
+    /// teeth at rest, but the faces between them chord into the curved crest (up to 0.12 mm at
+    /// level 1, the audit's rest depth), and a slave point inside the teeth at rest would push
+    /// the lips off the posture the lip metrics measure from before any muscle acts.
+    pub fn with_rest_offsets(mut self, rest: &[Vec3]) -> Self {
+        let pose = self.pose_in(rest);
+        for i in 0..self.slaves.len() {
+            self.rest_gap[i] = 0.0;
+            if let Some((_, _, g)) = self.eval(&pose, rest, i) {
+                self.rest_gap[i] = g.min(0.0);
+            }
+        }
+        self
+    }
+
+    /// The teeth's pose from the frame nodes at `a`, `b`: the rotation about the lateral axis
+    /// taking the rest frame direction to the current one, shared by every point.
+    fn pose(&self, a: Vec3, b: Vec3) -> Pose {
+        let (_, [a0, b0]) = self.frame?;
         let ang = |u: Vec3| u.y.atan2(u.z);
         let d = a - b;
         let theta = ang(d) - ang(a0 - b0);
@@ -277,11 +388,37 @@ impl TeethContact {
         // `ang`, which measures from +z towards +y). local = a0 + Rᵀ (p − a).
         let rt = Mat3::new(1.0, 0.0, 0.0, 0.0, c, -s, 0.0, s, c);
         let drt = Mat3::new(0.0, 0.0, 0.0, 0.0, -s, -c, 0.0, c, -s);
-        let r = p - a;
-        let local = a0 + rt * r;
         // ∂θ/∂a = ∂ang(d)/∂d = (0, z, −y)/(y² + z²).
         let q = d.y * d.y + d.z * d.z;
         let dtheta = Vec3::new(0.0, d.z / q, -d.y / q);
+        Some(MovingPose {
+            a,
+            a0,
+            rt,
+            drt,
+            dtheta,
+        })
+    }
+
+    /// The point `p` in the teeth frame of `pose`, with the map's derivatives.
+    fn in_pose(pose: &Pose, p: &Vec3) -> FramePoint {
+        let Some(MovingPose {
+            a,
+            a0,
+            rt,
+            drt,
+            dtheta,
+        }) = *pose
+        else {
+            return FramePoint {
+                local: *p,
+                dp: Mat3::identity(),
+                da: Mat3::zeros(),
+                db: Mat3::zeros(),
+            };
+        };
+        let r = p - a;
+        let local = a0 + rt * r;
         let col = drt * r;
         let da = -rt + col * dtheta.transpose();
         let db = -(col * dtheta.transpose());
@@ -293,10 +430,21 @@ impl TeethContact {
         }
     }
 
-    /// s = λ/k − g and ∂g/∂(p, a, b) for slave i; `None` when out of range.
-    fn eval(&self, x: &[Vec3], i: usize) -> Option<(f64, [Vec3; 3], f64)> {
+    /// The point `p` in the teeth frame with the frame nodes at `a`, `b`.
+    #[cfg(test)]
+    fn to_frame(&self, p: &Vec3, a: Vec3, b: Vec3) -> FramePoint {
+        Self::in_pose(&self.pose(a, b), p)
+    }
+
+    /// The pose in the posture `x`.
+    fn pose_in(&self, x: &[Vec3]) -> Pose {
         let [a, b] = self.frame_positions(x);
-        self.eval_at(&[x[self.slaves[i]], a, b], i)
+        self.pose(a, b)
+    }
+
+    /// s = λ/k − g and ∂g/∂(p, a, b) for slave i; `None` when out of range.
+    fn eval(&self, pose: &Pose, x: &[Vec3], i: usize) -> Option<(f64, [Vec3; 3], f64)> {
+        self.eval_in(pose, &self.slaves[i].position(x), i)
     }
 
     /// Penetration (m) of an arbitrary point `p` into these teeth in the posture `x` (for the
@@ -304,21 +452,29 @@ impl TeethContact {
     /// normal distance −g/|∇g| when g < 0, else 0, and 0 outside the contact's height range.
     /// For [`super::PenetrationAudit`], which probes the lips' deep faces between the nodes.
     pub fn point_penetration(&self, x: &[Vec3], p: &Vec3) -> f64 {
-        let [a, b] = self.frame_positions(x);
-        self.depth_at(&[*p, a, b])
+        self.depth_in(&self.pose_in(x), p, 0.0)
     }
 
-    /// The penetration of the point `pab[0]` with the frame nodes at `pab[1..]` (see
+    /// [`TeethContact::point_penetration`] of many points in one posture.
+    pub fn points_penetration(&self, x: &[Vec3], points: &[Vec3]) -> Vec<f64> {
+        let pose = self.pose_in(x);
+        points
+            .iter()
+            .map(|p| self.depth_in(&pose, p, 0.0))
+            .collect()
+    }
+
+    /// The penetration of the point `p` in the pose `pose` beyond the gap `zero` (see
     /// [`TeethContact::point_penetration`]).
-    fn depth_at(&self, pab: &[Vec3; 3]) -> f64 {
-        let fp = self.to_frame(&pab[0], pab[1], pab[2]);
+    fn depth_in(&self, pose: &Pose, p: &Vec3, zero: f64) -> f64 {
+        let fp = Self::in_pose(pose, p);
         if fp.local.y < self.range.y_min || fp.local.y > self.range.y_max {
             return 0.0;
         }
         let (g, n, _) = self.profile.gap(&fp.local);
         // Off its zero set g is the radial distance; divided by |∇g| it is the first-order
         // normal distance, which is what penetration means.
-        (-g / (fp.dp.transpose() * n).norm().max(1e-12)).max(0.0)
+        (-(g - zero) / (fp.dp.transpose() * n).norm().max(1e-12)).max(0.0)
     }
 
     fn frame_positions(&self, x: &[Vec3]) -> [Vec3; 2] {
@@ -328,13 +484,20 @@ impl TeethContact {
         }
     }
 
-    /// Like `eval` with the slave and frame positions given as `pab` = [p, a, b].
+    /// Like `eval` with the frame nodes at `pab[1..]` and the slave point at `pab[0]`.
+    #[cfg(test)]
     fn eval_at(&self, pab: &[Vec3; 3], i: usize) -> Option<(f64, [Vec3; 3], f64)> {
-        let fp = self.to_frame(&pab[0], pab[1], pab[2]);
+        self.eval_in(&self.pose(pab[1], pab[2]), &pab[0], i)
+    }
+
+    /// Like `eval` with the slave point at `p` in the pose `pose`.
+    fn eval_in(&self, pose: &Pose, p: &Vec3, i: usize) -> Option<(f64, [Vec3; 3], f64)> {
+        let fp = Self::in_pose(pose, p);
         if fp.local.y < self.range.y_min || fp.local.y > self.range.y_max {
             return None;
         }
         let (g, n, _) = self.profile.gap(&fp.local);
+        let g = g - self.rest_gap[i];
         let s = self.lambda[i] / self.k[i] - g;
         Some((
             s,
@@ -351,18 +514,48 @@ impl TeethContact {
 impl ForceContributor for TeethContact {
     fn coupling_pairs(&self, out: &mut Vec<(usize, usize)>) {
         if let Some(([a, b], _)) = self.frame {
-            for &s in &self.slaves {
-                out.push((s, a));
-                out.push((s, b));
+            for p in &self.slaves {
+                for (n, _) in p.terms() {
+                    out.push((n, a));
+                    out.push((n, b));
+                }
             }
             out.push((a, b));
+        }
+        for p in &self.slaves {
+            for (i, (m, _)) in p.terms().enumerate() {
+                for (n, _) in p.terms().skip(i + 1) {
+                    out.push((m, n));
+                }
+            }
         }
     }
 
     fn add_contributions(&mut self, x: &[Vec3], sink: &mut dyn GradientSink) -> f64 {
         let mut energy = 0.0;
+        let pose = self.pose_in(x);
+        // The moving frame's Hessian: central differences of the analytic gradient over
+        // (p, a, b); the poses with a or b moved are the same for every point.
+        const EPS: f64 = 1e-7;
+        let moved: Vec<[Pose; 2]> = match self.frame {
+            Some(_) => {
+                let [a, b] = self.frame_positions(x);
+                (3..9)
+                    .map(|m| {
+                        let (which, c) = (m / 3, m % 3);
+                        let shifted = |sign: f64| {
+                            let mut ab = [a, b];
+                            ab[which - 1][c] += sign * EPS;
+                            self.pose(ab[0], ab[1])
+                        };
+                        [shifted(1.0), shifted(-1.0)]
+                    })
+                    .collect()
+            }
+            None => Vec::new(),
+        };
         for i in 0..self.slaves.len() {
-            let Some((s, grad, _)) = self.eval(x, i) else {
+            let Some((s, grad, _)) = self.eval(&pose, x, i) else {
                 continue;
             };
             let (f, df) = law(self.k[i], self.delta, s);
@@ -370,51 +563,52 @@ impl ForceContributor for TeethContact {
                 continue;
             }
             energy += law_energy(self.k[i], self.delta, s);
-            let node = self.slaves[i];
-            let all;
-            let nodes: &[usize] = match self.frame {
-                Some(([a, b], _)) => {
-                    all = [node, a, b];
-                    &all
-                }
-                None => std::slice::from_ref(&self.slaves[i]),
-            };
-            for (k, &n) in nodes.iter().enumerate() {
-                sink.add_gradient(n, -f * grad[k]);
+            let point = self.slaves[i];
+            // The point's nodes carry p's derivatives times their weights; the frame nodes
+            // their own: (node, weight, which of p, a, b).
+            let mut terms: Vec<(usize, f64, usize)> =
+                point.terms().map(|(n, w)| (n, w, 0)).collect();
+            if let Some(([a, b], _)) = self.frame {
+                terms.extend([(a, 1.0, 1), (b, 1.0, 2)]);
             }
-            // Hessian: f' ∇g∇gᵀ − f ∇²g. The curvature part w.r.t. the slave is analytic; with a
-            // moving frame the cross terms come from central differences of the gradient.
+            for &(n, w, which) in &terms {
+                sink.add_gradient(n, -f * w * grad[which]);
+            }
+            // Hessian over (p, a, b): f' ∇g∇gᵀ − f ∇²g. The curvature part w.r.t. the slave is
+            // analytic; with a moving frame the cross terms come from central differences of
+            // the gradient.
+            let mut blocks = [[Mat3::zeros(); 3]; 3];
             if self.frame.is_none() {
-                let p = x[node];
+                let p = point.position(x);
                 let (_, _, hg) = self.profile.gap(&p);
-                let h = grad[0] * grad[0].transpose() * df - hg * f;
-                sink.add_hessian(node, node, &h);
+                blocks[0][0] = grad[0] * grad[0].transpose() * df - hg * f;
             } else {
-                // Central differences of the analytic gradient over (p, a, b).
-                let eps = 1e-7;
-                let [a, b] = self.frame_positions(x);
-                let base = [x[node], a, b];
-                let mut cols = [[Vec3::zeros(); 3]; 9];
-                for (m, col) in cols.iter_mut().enumerate() {
+                let p = point.position(x);
+                for m in 0..9 {
                     let (which, c) = (m / 3, m % 3);
-                    let mut plus = base;
-                    let mut minus = base;
-                    plus[which][c] += eps;
-                    minus[which][c] -= eps;
-                    let (gp, gm) = (
-                        self.energy_gradient(&plus, i),
-                        self.energy_gradient(&minus, i),
-                    );
-                    *col = std::array::from_fn(|k| (gp[k] - gm[k]) / (2.0 * eps));
-                }
-                for (bi, &nb) in nodes.iter().enumerate() {
-                    for (aj, &na) in nodes.iter().enumerate() {
-                        let mut h = Mat3::zeros();
-                        for c in 0..3 {
-                            h.set_column(c, &cols[bi * 3 + c][aj]);
-                        }
-                        sink.add_hessian(na, nb, &h);
+                    let (gp, gm) = if which == 0 {
+                        let (mut plus, mut minus) = (p, p);
+                        plus[c] += EPS;
+                        minus[c] -= EPS;
+                        (
+                            self.energy_gradient(&pose, &plus, i),
+                            self.energy_gradient(&pose, &minus, i),
+                        )
+                    } else {
+                        let [plus, minus] = &moved[m - 3];
+                        (
+                            self.energy_gradient(plus, &p, i),
+                            self.energy_gradient(minus, &p, i),
+                        )
+                    };
+                    for (row, block) in blocks.iter_mut().enumerate() {
+                        block[which].set_column(c, &((gp[row] - gm[row]) / (2.0 * EPS)));
                     }
+                }
+            }
+            for &(na, wa, ra) in &terms {
+                for &(nb, wb, rb) in &terms {
+                    sink.add_hessian(na, nb, &(blocks[ra][rb] * (wa * wb)));
                 }
             }
         }
@@ -425,8 +619,9 @@ impl ForceContributor for TeethContact {
         if !self.augmented {
             return;
         }
+        let pose = self.pose_in(x);
         for i in 0..self.slaves.len() {
-            self.lambda[i] = match self.eval(x, i) {
+            self.lambda[i] = match self.eval(&pose, x, i) {
                 Some((s, _, _)) => law(self.k[i], self.delta, s).0,
                 None => 0.0,
             };
@@ -448,10 +643,11 @@ impl ForceContributor for TeethContact {
     }
 
     fn penetrations(&self, x: &[Vec3]) -> Vec<f64> {
-        let [a, b] = self.frame_positions(x);
+        let pose = self.pose_in(x);
         self.slaves
             .iter()
-            .map(|&s| self.depth_at(&[x[s], a, b]))
+            .zip(&self.rest_gap)
+            .map(|(p, &zero)| self.depth_in(&pose, &p.position(x), zero))
             .collect()
     }
 
@@ -463,8 +659,8 @@ impl ForceContributor for TeethContact {
 impl TeethContact {
     /// The energy gradient of slave i w.r.t. (p, a, b) (for the moving frame's
     /// finite-difference Hessian).
-    fn energy_gradient(&self, pab: &[Vec3; 3], i: usize) -> [Vec3; 3] {
-        match self.eval_at(pab, i) {
+    fn energy_gradient(&self, pose: &Pose, p: &Vec3, i: usize) -> [Vec3; 3] {
+        match self.eval_in(pose, p, i) {
             Some((s, grad, _)) => {
                 let f = law(self.k[i], self.delta, s).0;
                 [-f * grad[0], -f * grad[1], -f * grad[2]]

@@ -19,15 +19,17 @@
 //!   on the edge), since the probe lies on their surface. The depth of a probe found inside is its distance to the other side's exterior (each quad as
 //!   four triangles about its centre), searched within [`DEPTH_SEARCH`].
 //! - **Lips against the teeth.** Probe points on the sliding deep surface (exterior quads whose
-//!   four nodes are free deep nodes; a 5 × 5 bilinear grid on each, 1 mm apart on a 4 mm quad)
-//!   are tested against every teeth surface of the scene by its analytic gap, the normal
-//!   distance −g/|∇g| ([`TeethContact::point_penetration`]).
+//!   four nodes are free deep nodes; a bilinear grid on each at half the spacing of the teeth
+//!   contacts' own slave points, [`LatticeRule`]: 0.25 mm on the faces that can reach the
+//!   incisal crest, 1 mm elsewhere, so that the midpoints between slave points are probed) are
+//!   tested against every teeth surface of the scene by its analytic gap, the normal distance
+//!   −g/|∇g| ([`TeethContact::point_penetration`]).
 //!
 //! The search uses a uniform grid of the deformed elements' bounding boxes, rebuilt at every
 //! call: about a millisecond on the default mesh (`tests/penetration_audit.rs` prints it).
 
-use super::TeethContact;
 use super::geometry::closest_point_on_triangle;
+use super::{LatticeRule, TeethContact};
 use crate::Vec3;
 use crate::face::FaceModel;
 use crate::fem::hex8::{shape_functions, shape_gradients};
@@ -175,14 +177,16 @@ impl PenetrationAudit {
             free[n] = true;
         }
         let mut deep_probes = Vec::new();
+        let rule = LatticeRule::for_teeth(&[face.teeth, face.lower_teeth]).scaled(0.5);
         for q in face
             .boundary_quads
             .iter()
             .filter(|q| q.iter().all(|&n| free[n]))
         {
-            for i in 0..5 {
-                for j in 0..5 {
-                    deep_probes.push(Probe::at(*q, i as f64 / 4.0, j as f64 / 4.0));
+            let n = rule.divisions(rest, q);
+            for i in 0..=n {
+                for j in 0..=n {
+                    deep_probes.push(Probe::at(*q, i as f64 / n as f64, j as f64 / n as f64));
                 }
             }
         }
@@ -201,16 +205,14 @@ impl PenetrationAudit {
 
     /// Depth (m) of every deep probe in the teeth in the posture `x`.
     fn deep_depths(&self, x: &[Vec3]) -> Vec<f64> {
-        self.deep_probes
-            .iter()
-            .map(|p| {
-                let q = p.position(x);
-                self.teeth
-                    .iter()
-                    .map(|t| t.point_penetration(x, &q))
-                    .fold(0.0, f64::max)
-            })
-            .collect()
+        let points: Vec<Vec3> = self.deep_probes.iter().map(|p| p.position(x)).collect();
+        let mut depth = vec![0.0; points.len()];
+        for t in &self.teeth {
+            for (d, e) in depth.iter_mut().zip(t.points_penetration(x, &points)) {
+                *d = f64::max(*d, e);
+            }
+        }
+        depth
     }
 
     /// The deepest overlaps in the posture `x` (all node positions, m).

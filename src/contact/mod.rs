@@ -20,14 +20,18 @@ pub mod analytic;
 pub mod audit;
 mod geometry;
 pub mod interior;
+pub mod lattice;
 pub mod node_to_surface;
 pub mod sliding;
 pub mod surface;
 pub mod two_pass;
 
-pub use analytic::{IncisalTip, PairedNodeContact, TeethContact, TeethProfile, TeethRange};
+pub use analytic::{
+    IncisalTip, PairedNodeContact, SurfacePoint, TeethContact, TeethProfile, TeethRange,
+};
 pub use audit::{Overlap, PenetrationAudit};
 pub use interior::InteriorContact;
+pub use lattice::LatticeRule;
 pub use node_to_surface::NodeToSurfaceContact;
 pub use sliding::{Footprint, SlidingMarginContact};
 pub use surface::ContactSurface;

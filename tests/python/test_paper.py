@@ -204,13 +204,14 @@ def test_the_lips_do_not_pass_through_each_other(paper_runs):
 
 
 def test_no_lip_slips_through_a_tooth(paper_runs):
-    # The deep faces chord across the incisal edge's rounding between the nodes the contact
-    # holds: 1.7 mm at rest at level 1, up to about 1.1 mm more during the runs (README
-    # "Limitations"); a lip through or behind an incisor would be several millimetres.
+    # The audit probes the deep faces between the teeth contact's slave points: the issue's
+    # 0.1 mm beyond the rest chords. With the nodes alone as slaves the faces chorded across the
+    # incisal crest by up to 1.24 mm (U4L2, session 18); with the slave lattice (session 19) every
+    # run of experiments 1-3 stays within 0.09 mm at level 1 (README "Limitations").
     for name, r in paper_runs.items():
         seq = r.history["diagnostics.teethOverlapBeyondRest"]
         assert seq[0] == 0.0, f"{name}: {seq[0]} mm beyond rest at rest"
-        assert max(seq) < 1.5, f"{name}: the lips go {max(seq)} mm deeper into the teeth than at rest"
+        assert max(seq) <= 0.1, f"{name}: the lips go {max(seq)} mm deeper into the teeth than at rest"
 
 
 def test_jaw_stays_at_rest_without_the_jaw_scene(paper_runs):

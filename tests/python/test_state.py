@@ -253,26 +253,27 @@ def test_state_of_another_mesh_level(fmu):
 
 
 def test_state_restores_bit_for_bit_in_the_closed_loop_setting(fmu):
-    """20 ms steps with one contact augmentation (session 5's closed-loop setting) in experiment
-    3's jaw16: the multiplier passes change the contact state within steps, so a restored state
-    must carry the multipliers; the continuation after fmi2SetFMUstate equals the original bit
-    for bit. (Until session 8 this ran U3L2 with the jaw at rest; on the session-8 anatomy no
-    20 ms step of U3L2 takes a pass, while jaw16's lower lip on the moving lower teeth does.)
+    """50 ms steps with one contact augmentation in experiment 3's jaw16: the multiplier passes
+    change the contact state within steps, so a restored state must carry the multipliers; the
+    continuation after fmi2SetFMUstate equals the original bit for bit. (Until session 8 this
+    ran U3L2 with the jaw at rest; on the session-8 anatomy no 20 ms step of U3L2 takes a pass,
+    while jaw16's lower lip on the moving lower teeth did, at 20 ms steps (session 5's closed-loop
+    setting) until the teeth contact's slave lattice of session 19, and does at 50 ms.)
     The contact iteration (session 12's default) is off: it would take those steps first and
     leave no pass to test; it keeps no state of its own."""
-    h = 0.02
+    h = 0.05
     params = {lx.MESH_LEVEL_PARAM: 0, lx.SCENE_JAW_PARAM: True, "solver.stepSize": h,
               "solver.contactAugmentations": 1, "solver.contactIterations": 0}
     openers = dict(lx.EXPERIMENT3_OPENER_LEVELS)[16.0]
     inputs = {**INPUTS, **{m: lx.paper_ramp(openers) for m in lx.JAW_OPENERS}}
     with Instance(fmu, logging_on=True) as inst:
         inst.initialize(params)
-        drive(inst, inputs, 0.0, 5, h)
+        drive(inst, inputs, 0.0, 2, h)
         st, s = inst.get_state()
         assert st == OK, inst.log_text()
-        first = drive(inst, inputs, 5 * h, 15, h)
+        first = drive(inst, inputs, 2 * h, 8, h)
         assert inst.set_state(s) == OK
-        second = drive(inst, inputs, 5 * h, 15, h)
+        second = drive(inst, inputs, 2 * h, 8, h)
         assert inst.free_state(s) == OK
         # The continuation took a multiplier pass (a step with two solves and no halving), else
         # this shows nothing.
