@@ -373,7 +373,12 @@ pub fn lip_interior_contacts(face: &FaceModel, cp: ContactParams) -> Vec<Interio
         .collect()
 }
 
-/// The teeth contacts' penalty over [`ContactParams::penalty`] (see [`teeth_slave_points`]).
+/// The teeth contacts' penalty over [`ContactParams::penalty`]. On the slave lattice
+/// ([`teeth_slave_points`]) the crest carries the lips' pressure on a few rows of points, each
+/// with its small share of area, so the same pressure presses them deeper than the default
+/// penalty allows for: over experiments 1–3 at level 1 (`lipjaw reproduce --experiment N
+/// --json`) factor 1 / 2 / 4 give contact gaps down to −0.127 / −0.101 / −0.079 mm and
+/// audited depths beyond rest of 0.129 / 0.111 / 0.090 mm (U3L3), with the same 954 solves.
 const TEETH_PENALTY_FACTOR: f64 = 4.0;
 
 /// The lip–teeth contacts of a scene: one skull-fixed surface with the jaw at rest; with a
@@ -451,15 +456,19 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
 
 /// The slave points of the lip–teeth contacts and their tributary areas (m²).
 ///
-/// Every free deep node, and on each quad of the sliding deep surface (four free deep nodes)
-/// its edge midpoints and centre: the surface's nodes against a convex tooth keep the nodes
-/// out, and a 4 mm face between them would cut its chord through the curved incisal region
-/// (the audit measured up to 1.2 mm in the runs); halving the spacing quarters that chord's
-/// sag. Areas are those of the refined lattice: each quad's four sub-quads (by its edge
-/// midpoints and centre) give a quarter of their rest area to each of their corners, in place
-/// of the quad's quarter to each node, so the surface's total stiffness ε·A is unchanged and
-/// the pressure a given penetration makes is the same as the nodes alone gave. A quad with an
-/// attached node is not sliding: its free nodes keep their quarter of it.
+/// Every free deep node, and on each quad of the sliding deep surface (four free deep nodes) a
+/// square lattice of bilinear points ([`LatticeRule`]): held out of a convex tooth only at its
+/// nodes, a face 4–6 mm long cuts its chord through the incisal crest between them (the audit
+/// measured up to 1.24 mm in the runs, session 18). Near the crest the lattice is 0.49 mm
+/// apart in both directions (14100 points at level 1, about twenty per node). Anisotropic
+/// cells (0.49 mm high, 2 mm wide, 3931 points, 7–16 % faster runs) were measured and not
+/// kept: as the lips slide the cells shear, their height grows with their width, and U4L2's
+/// faces went 0.105 mm beyond rest. Areas are those of the lattice: each cell gives a quarter
+/// of its rest area to each of its corners, in place of the quad's quarter to each node, so
+/// the surface's total stiffness ε·A is the nodes'. A quad with an attached node is not
+/// sliding: its free nodes keep their quarter of it. The contacts measure each point's gap
+/// from its rest depth ([`TeethContact::with_rest_offsets`]): the faces' chords under the
+/// crest put some points up to 0.12 mm inside the teeth at rest.
 pub fn teeth_slave_points(face: &FaceModel) -> (Vec<SurfacePoint>, Vec<f64>) {
     let rest = &face.mesh.nodes;
     let mut index = vec![usize::MAX; rest.len()];

@@ -364,7 +364,13 @@ impl TeethContact {
     /// them, so that the rest posture is free of contact forces. The mesh's nodes lie on the
     /// teeth at rest, but the faces between them chord into the curved crest (up to 0.12 mm at
     /// level 1, the audit's rest depth), and a slave point inside the teeth at rest would push
-    /// the lips off the posture the lip metrics measure from before any muscle acts.
+    /// the lips off the posture the lip metrics measure from before any muscle acts. Measured
+    /// (level 1, 0.5 s at rest, no activation): with the offsets no node moves more than
+    /// 0.018 mm (0.017 with the nodes alone as slaves); without them 0.11 mm and Pl 0.029 mm
+    /// (0.015), and the initial push fails five of the seven step-input and large-step
+    /// scenarios of `tests/step_acceptance.rs`. The
+    /// offset travels with its point as the lips slide, so a point may rest that deep
+    /// elsewhere; the audit's depth beyond rest bounds what that allows (0.090 mm, U3L3).
     pub fn with_rest_offsets(mut self, rest: &[Vec3]) -> Self {
         let pose = self.pose_in(rest);
         for i in 0..self.slaves.len() {
