@@ -456,19 +456,24 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
 
 /// The slave points of the lip–teeth contacts and their tributary areas (m²).
 ///
-/// Every free deep node, and on each quad of the sliding deep surface (four free deep nodes) a
-/// square lattice of bilinear points ([`LatticeRule`]): held out of a convex tooth only at its
+/// Every free deep node, and on each quad of the sliding deep surface (four free deep nodes) an
+/// N × N lattice of bilinear points ([`LatticeRule`]): held out of a convex tooth only at its
 /// nodes, a face 4–6 mm long cuts its chord through the incisal crest between them (the audit
-/// measured up to 1.24 mm in the runs, session 18). Near the crest the lattice is 0.49 mm
-/// apart in both directions (14100 points at level 1, about twenty per node). Anisotropic
-/// cells (0.49 mm high, 2 mm wide, 3931 points, 7–16 % faster runs) were measured and not
-/// kept: as the lips slide the cells shear, their height grows with their width, and U4L2's
-/// faces went 0.105 mm beyond rest. Areas are those of the lattice: each cell gives a quarter
-/// of its rest area to each of its corners, in place of the quad's quarter to each node, so
-/// the surface's total stiffness ε·A is the nodes'. A quad with an attached node is not
-/// sliding: its free nodes keep their quarter of it. The contacts measure each point's gap
-/// from its rest depth ([`TeethContact::with_rest_offsets`]): the faces' chords under the
-/// crest put some points up to 0.12 mm inside the teeth at rest.
+/// measured up to 1.24 mm in the runs, session 18). Near the crest the points are at most
+/// 0.49 mm apart in both directions (14100 points on the level-1 half model's 220 free deep
+/// nodes). Where two quads divide their common edge alike its points are shared; where they
+/// do not (87 of 309 shared edges at level 1) each keeps its own, and coincident points act as
+/// one with their stiffnesses summed. Anisotropic cells (0.49 mm high, 2 mm wide, 3931
+/// points, 7–16 % faster runs) were measured and not kept: as the lips slide the cells shear,
+/// their height grows with their width, and U4L2's faces went 0.105 mm beyond rest.
+///
+/// Areas are those of the lattice: each cell gives a quarter of its rest area to each of its
+/// corners, in place of the quad's quarter to each node, so the surface's total stiffness ε·A
+/// is the nodes' (within 0.05 %: the cells of a warped quad add up to slightly more than its
+/// ½|d₀₂ × d₁₃|). A quad with an attached node is not sliding: its free nodes keep their
+/// quarter of it. The contacts measure each point's gap from its rest depth
+/// ([`TeethContact::with_rest_offsets`]): the faces' chords under the crest put some points up
+/// to 0.12 mm inside the teeth at rest.
 pub fn teeth_slave_points(face: &FaceModel) -> (Vec<SurfacePoint>, Vec<f64>) {
     let rest = &face.mesh.nodes;
     let mut index = vec![usize::MAX; rest.len()];

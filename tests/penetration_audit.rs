@@ -53,7 +53,7 @@ fn at_rest_the_deep_faces_keep_out_of_the_teeth_on_every_level() {
     // The audit probes the deep faces at half the spacing of the teeth contact's slave points
     // (0.25 mm near the incisal crest): at rest what it finds is the faces' chord below the
     // crest, where the deep surface leaves the edge along the vestibule line (its own tolerance
-    // 0.1 mm in the section, more across the arch). Measured: 0.375, 0.123, 0.115, 0.104 mm
+    // 0.1 mm in the section, more across the arch). Measured: 0.375, 0.123, 0.117, 0.106 mm
     // (levels 0–3; 0.34, 0.066, 0.075, 0.069 with the 1 mm probes before the slave lattice).
     // Levels 1–3 exceed the 0.1 mm by up to 0.023 mm at rest (a limitation); the contact takes each
     // slave point's rest depth as its zero, so the rest posture carries no contact force, and

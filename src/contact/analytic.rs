@@ -1,6 +1,7 @@
 //! Contacts whose geometry is known in closed form, for the face scene:
 //!
-//! - [`TeethContact`]: deep lip and cheek nodes against the incisors and gums, a smooth surface
+//! - [`TeethContact`]: deep lip and cheek points (nodes, and a lattice of points on the faces
+//!   between them, [`super::LatticeRule`]) against the incisors and gums, a smooth surface
 //!   of revolution about a vertical axis (the dental arch, set back by the overjet below the upper
 //!   incisor edge). The gap is g(p) = ρ(p) − r(y), ρ the distance to the arch axis, r(y) the arch
 //!   radius at height y. It is C¹ with a continuous, analytic Hessian almost everywhere, which
@@ -366,11 +367,12 @@ impl TeethContact {
     /// level 1, the audit's rest depth), and a slave point inside the teeth at rest would push
     /// the lips off the posture the lip metrics measure from before any muscle acts. Measured
     /// (level 1, 0.5 s at rest, no activation): with the offsets no node moves more than
-    /// 0.018 mm (0.017 with the nodes alone as slaves); without them 0.11 mm and Pl 0.029 mm
-    /// (0.015), and the initial push fails five of the seven step-input and large-step
-    /// scenarios of `tests/step_acceptance.rs`. The
-    /// offset travels with its point as the lips slide, so a point may rest that deep
-    /// elsewhere; the audit's depth beyond rest bounds what that allows (0.090 mm, U3L3).
+    /// 0.018 mm (0.017 with the nodes alone as slaves); without them (on the anisotropic
+    /// lattice that was not kept) 0.11 mm and Pl 0.029 mm (0.015), and on the adopted lattice
+    /// the initial push fails five of the seven step-input and large-step scenarios of
+    /// `tests/step_acceptance.rs`. The offset travels with its point as the lips slide, so a
+    /// point may rest that deep elsewhere; the audit's depth beyond rest bounds what that
+    /// allows (0.090 mm, U3L3).
     pub fn with_rest_offsets(mut self, rest: &[Vec3]) -> Self {
         let pose = self.pose_in(rest);
         for i in 0..self.slaves.len() {
@@ -942,6 +944,121 @@ mod tests {
                 .0;
             assert!((g - prev).abs() < 5e-5, "jump {prev} → {g}");
             prev = g;
+        }
+    }
+
+    /// Records what a contributor writes.
+    #[derive(Default)]
+    struct Recorder {
+        g: std::collections::HashMap<usize, Vec3>,
+        h: std::collections::HashMap<(usize, usize), Mat3>,
+    }
+
+    impl GradientSink for Recorder {
+        fn add_gradient(&mut self, n: usize, g: Vec3) {
+            *self.g.entry(n).or_insert_with(Vec3::zeros) += g;
+        }
+        fn add_hessian(&mut self, i: usize, j: usize, h: &Mat3) {
+            *self.h.entry((i, j)).or_insert_with(Mat3::zeros) += h;
+        }
+    }
+
+    /// Energy against gradient and gradient against Hessian by central differences over every
+    /// coordinate of `x`, and every off-diagonal block written declared by `coupling_pairs`.
+    fn check_derivatives(c: &mut TeethContact, x: &[Vec3], label: &str) {
+        let mut r = Recorder::default();
+        assert!(
+            c.add_contributions(x, &mut r) > 0.0,
+            "{label}: not in contact"
+        );
+        let mut pairs = Vec::new();
+        c.coupling_pairs(&mut pairs);
+        for &(i, j) in r.h.keys().filter(|(i, j)| i != j) {
+            assert!(
+                pairs.contains(&(i, j)) || pairs.contains(&(j, i)),
+                "{label}: block ({i}, {j}) not declared"
+            );
+        }
+        let eps = 1e-8;
+        let (mut g_err, mut g_max, mut h_err, mut h_max) = (0.0f64, 0.0f64, 0.0f64, 0.0f64);
+        for n in 0..x.len() {
+            for k in 0..3 {
+                let (mut xp, mut xm) = (x.to_vec(), x.to_vec());
+                xp[n][k] += eps;
+                xm[n][k] -= eps;
+                let (mut rp, mut rm) = (Recorder::default(), Recorder::default());
+                let de = (c.add_contributions(&xp, &mut rp) - c.add_contributions(&xm, &mut rm))
+                    / (2.0 * eps);
+                let g = r.g.get(&n).map_or(0.0, |v| v[k]);
+                g_err = g_err.max((de - g).abs());
+                g_max = g_max.max(g.abs());
+                for m in 0..x.len() {
+                    let at = |s: &Recorder| s.g.get(&m).copied().unwrap_or_else(Vec3::zeros);
+                    let column = (at(&rp) - at(&rm)) / (2.0 * eps);
+                    let block = r.h.get(&(m, n)).copied().unwrap_or_else(Mat3::zeros);
+                    for row in 0..3 {
+                        h_err = h_err.max((column[row] - block[(row, k)]).abs());
+                        h_max = h_max.max(block[(row, k)].abs());
+                    }
+                }
+            }
+        }
+        assert!(
+            g_err < 1e-5 * g_max,
+            "{label}: gradient {g_err:e} against {g_max:e}"
+        );
+        assert!(
+            h_err < 1e-4 * h_max,
+            "{label}: Hessian {h_err:e} against {h_max:e}"
+        );
+    }
+
+    #[test]
+    fn bilinear_slave_points_have_consistent_derivatives_on_fixed_and_moving_teeth() {
+        let (node_contact, a0, b0) = moving_teeth();
+        let all = TeethRange {
+            y_min: f64::NEG_INFINITY,
+            y_max: f64::INFINITY,
+        };
+        // A skewed, slightly warped quad pressed into the teeth.
+        let quad = |depth: f64| {
+            let c = Vec3::new(0.004, -0.006, -0.005 + depth);
+            vec![
+                c + Vec3::new(-0.002, -0.0015, 0.0001),
+                c + Vec3::new(0.0025, -0.0018, -0.0002),
+                c + Vec3::new(0.0021, 0.0022, 0.0003),
+                c + Vec3::new(-0.0019, 0.0017, -0.0001),
+            ]
+        };
+        let profile = node_contact.profile;
+        for (s, t) in [(0.3, 0.6), (0.5, 0.0)] {
+            let point = SurfacePoint::bilinear([0, 1, 2, 3], s, t);
+            for depth in [-6e-4, -1e-5] {
+                let contact = |profile, frame| {
+                    let mut c = TeethContact::on_points(
+                        "t",
+                        vec![point],
+                        &[1e-5],
+                        profile,
+                        all,
+                        frame,
+                        ContactParams::default(),
+                    );
+                    c.lambda[0] = 0.3;
+                    c
+                };
+                let x = quad(depth);
+                check_derivatives(&mut contact(profile, None), &x, "fixed");
+                let mut xf = x.clone();
+                xf.extend([
+                    a0 + Vec3::new(0.0, -0.001, 0.0005),
+                    b0 + Vec3::new(0.0, 0.002, 0.0),
+                ]);
+                let frame = Some(([4, 5], [a0, b0]));
+                check_derivatives(&mut contact(profile, frame), &xf, "moving");
+                let plate = profile.lower_incisors(0.0019, 0.001);
+                check_derivatives(&mut contact(plate, frame), &xf, "moving plate");
+            }
         }
     }
 }

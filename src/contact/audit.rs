@@ -177,13 +177,14 @@ impl PenetrationAudit {
             free[n] = true;
         }
         let mut deep_probes = Vec::new();
-        let rule = LatticeRule::for_teeth(&[face.teeth, face.lower_teeth]).scaled(0.5);
+        let rule = LatticeRule::for_teeth(&[face.teeth, face.lower_teeth]);
         for q in face
             .boundary_quads
             .iter()
             .filter(|q| q.iter().all(|&n| free[n]))
         {
-            let n = rule.divisions(rest, q);
+            // Twice the contact's divisions: every midpoint between its slave points is probed.
+            let n = 2 * rule.divisions(rest, q);
             for i in 0..=n {
                 for j in 0..=n {
                     deep_probes.push(Probe::at(*q, i as f64 / n as f64, j as f64 / n as f64));

@@ -4,11 +4,13 @@
 //! labial face turns over the upper incisal edge into the setback towards the lower incisors:
 //! there the profile's curvature is 6·overjet/transition² (3.3 /mm for the reference subject,
 //! a radius of 0.3 mm). A deep face held out of the teeth only at its nodes (4–6 mm apart) cuts
-//! a chord through that crest (the penetration audit measured up to 1.2 mm in the paper's runs),
+//! a chord through that crest (the penetration audit measured up to 1.24 mm in the paper's runs
+//! before session 19),
 //! and a chord of length h over curvature κ sags κh²/8 into it. [`LatticeRule`] puts an
 //! (N + 1) × (N + 1) lattice of points on each quad, N chosen so that the lattice spacing is at
 //! most h with κh²/8 = [`CREST_SAG`] on the faces that can reach the crest, and at most
-//! [`FAR_SPACING`] elsewhere.
+//! [`FAR_SPACING`] elsewhere. The penetration audit probes each quad at twice these divisions,
+//! between the points.
 
 use super::TeethProfile;
 use crate::Vec3;
@@ -22,9 +24,10 @@ pub const CREST_SAG: f64 = 1e-4;
 pub const FAR_SPACING: f64 = 2e-3;
 
 /// Heights (m) from the upper incisal edge within which a face may reach the crest during a
-/// run: opening the jaw slides the cheek faces just above the lip opening down over the edge
-/// by up to 4.2 mm (jaw21 at level 1), and the lower incisors' rounded tip lies `overbite`
-/// (3.4 mm) above the edge.
+/// run: opening the jaw slides the faces just above the lip opening down over the edge (in
+/// jaw10 at level 1 a quad 0–4.2 mm above the slit at rest, 2.4–6.6 mm above the edge, spans
+/// it; with 2 mm instead of 5 mm the audit found 0.19 mm there), and the lower incisors'
+/// rounded tip lies `overbite` (3.4 mm) above the edge.
 pub const CREST_REACH: f64 = 5e-3;
 
 /// Bounds of the spacing near the crest (m), whatever the profile's curvature.
@@ -59,15 +62,6 @@ impl LatticeRule {
             band: (e - CREST_REACH, e + CREST_REACH),
             crest_spacing,
             far_spacing: FAR_SPACING,
-        }
-    }
-
-    /// The same rule with every spacing times `factor` (the audit probes between the points).
-    pub fn scaled(self, factor: f64) -> Self {
-        Self {
-            crest_spacing: self.crest_spacing * factor,
-            far_spacing: self.far_spacing * factor,
-            ..self
         }
     }
 
@@ -139,6 +133,5 @@ mod tests {
         assert_eq!(r.divisions(&quad(-4e-3), &[0, 1, 2, 3]), 9);
         assert_eq!(r.divisions(&quad(10e-3), &[0, 1, 2, 3]), 2);
         assert_eq!(r.divisions(&quad(-12e-3), &[0, 1, 2, 3]), 2);
-        assert_eq!(r.scaled(0.5).divisions(&quad(10e-3), &[0, 1, 2, 3]), 4);
     }
 }
