@@ -563,7 +563,9 @@ impl ForceContributor for TeethContact {
             None => Vec::new(),
         };
         for i in 0..self.slaves.len() {
-            let Some((s, grad, _)) = self.eval(&pose, x, i) else {
+            let point = self.slaves[i];
+            let p = point.position(x);
+            let Some((s, grad, _)) = self.eval_in(&pose, &p, i) else {
                 continue;
             };
             let (f, df) = law(self.k[i], self.delta, s);
@@ -571,15 +573,22 @@ impl ForceContributor for TeethContact {
                 continue;
             }
             energy += law_energy(self.k[i], self.delta, s);
-            let point = self.slaves[i];
             // The point's nodes carry p's derivatives times their weights; the frame nodes
-            // their own: (node, weight, which of p, a, b).
-            let mut terms: Vec<(usize, f64, usize)> =
-                point.terms().map(|(n, w)| (n, w, 0)).collect();
-            if let Some(([a, b], _)) = self.frame {
-                terms.extend([(a, 1.0, 1), (b, 1.0, 2)]);
+            // their own: (node, weight, which of p, a, b). At most four nodes and two frame
+            // nodes, on the stack.
+            let mut all = [(0, 0.0, 0); 6];
+            let mut len = 0;
+            for (n, w) in point.terms() {
+                all[len] = (n, w, 0);
+                len += 1;
             }
-            for &(n, w, which) in &terms {
+            if let Some(([a, b], _)) = self.frame {
+                all[len] = (a, 1.0, 1);
+                all[len + 1] = (b, 1.0, 2);
+                len += 2;
+            }
+            let terms = &all[..len];
+            for &(n, w, which) in terms {
                 sink.add_gradient(n, -f * w * grad[which]);
             }
             // Hessian over (p, a, b): f' ∇g∇gᵀ − f ∇²g. The curvature part w.r.t. the slave is
@@ -587,11 +596,9 @@ impl ForceContributor for TeethContact {
             // the gradient.
             let mut blocks = [[Mat3::zeros(); 3]; 3];
             if self.frame.is_none() {
-                let p = point.position(x);
                 let (_, _, hg) = self.profile.gap(&p);
                 blocks[0][0] = grad[0] * grad[0].transpose() * df - hg * f;
             } else {
-                let p = point.position(x);
                 for m in 0..9 {
                     let (which, c) = (m / 3, m % 3);
                     let (gp, gm) = if which == 0 {
@@ -614,8 +621,8 @@ impl ForceContributor for TeethContact {
                     }
                 }
             }
-            for &(na, wa, ra) in &terms {
-                for &(nb, wb, rb) in &terms {
+            for &(na, wa, ra) in terms {
+                for &(nb, wb, rb) in terms {
                     sink.add_hessian(na, nb, &(blocks[ra][rb] * (wa * wb)));
                 }
             }
