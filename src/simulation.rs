@@ -457,12 +457,13 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
 /// The slave points of the lip–teeth contacts and their tributary areas (m²).
 ///
 /// Every free deep node, and on each quad of the sliding deep surface (four free deep nodes) an
-/// N × N lattice of bilinear points ([`LatticeRule`]): held out of a convex tooth only at its
-/// nodes, a face 4–6 mm long cuts its chord through the incisal crest between them (the audit
-/// measured up to 1.24 mm in the runs, session 18). Near the crest the points are at most
-/// 0.49 mm apart in both directions (14100 points on the level-1 half model's 220 free deep
-/// nodes). Where two quads divide their common edge alike its points are shared; where they
-/// do not (87 of 309 shared edges at level 1) each keeps its own, and coincident points act as
+/// N_s × N_t lattice of bilinear points ([`LatticeRule`]): held out of a convex tooth only at
+/// its nodes, a face 4–6 mm long cuts its chord through the incisal crest between them (the
+/// audit measured up to 1.24 mm in the runs, session 18). Near the crest the points are at most
+/// 0.49 mm apart in both directions (6413 points on the level-1 half model's 220 free deep
+/// nodes; 14100 in session 19 with N = N_s = N_t from the quad's longest edge). Where two
+/// quads divide their common edge alike its points are shared; where they do not (83 of 309
+/// shared edges at level 1) each keeps its own, and coincident points act as
 /// one with their stiffnesses summed. Anisotropic cells (0.49 mm high, 2 mm wide, 3931
 /// points, 7–16 % faster runs) were measured and not kept: as the lips slide the cells shear,
 /// their height grows with their width, and U4L2's faces went 0.105 mm beyond rest.
@@ -473,7 +474,7 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
 /// ½|d₀₂ × d₁₃|). A quad with an attached node is not sliding: its free nodes keep their
 /// quarter of it. The contacts measure each point's gap from its rest depth
 /// ([`TeethContact::with_rest_offsets`]): the faces' chords under the crest put some points up
-/// to 0.12 mm inside the teeth at rest.
+/// to 0.09 mm inside the teeth at rest.
 pub fn teeth_slave_points(face: &FaceModel) -> (Vec<SurfacePoint>, Vec<f64>) {
     let rest = &face.mesh.nodes;
     let mut index = vec![usize::MAX; rest.len()];
@@ -492,23 +493,25 @@ pub fn teeth_slave_points(face: &FaceModel) -> (Vec<SurfacePoint>, Vec<f64>) {
         .iter()
         .filter(|q| q.iter().all(|&m| index[m] != usize::MAX))
     {
-        let n = rule.divisions(rest, q);
-        // Lattice (i, j) ∈ {0..=N}² of the quad; its corners in cyclic order.
-        let corner = [(0, 0), (n, 0), (n, n), (0, n)];
+        let (ns, nt) = rule.divisions(rest, q);
+        // Lattice (i, j) ∈ {0..=N_s} × {0..=N_t} of the quad; its corners in cyclic order.
+        let corner = [(0, 0), (ns, 0), (ns, nt), (0, nt)];
         let quad_area = 0.5
             * (rest[q[2]] - rest[q[0]])
                 .cross(&(rest[q[3]] - rest[q[1]]))
                 .norm();
-        let mut slot = vec![vec![usize::MAX; n + 1]; n + 1];
+        let mut slot = vec![vec![usize::MAX; nt + 1]; ns + 1];
         for (k, &(i, j)) in corner.iter().enumerate() {
             slot[i][j] = index[q[k]];
             areas[index[q[k]]] -= quad_area / 4.0;
         }
-        let param = |i: usize, j: usize| (i as f64 / n as f64, j as f64 / n as f64);
+        let param = |i: usize, j: usize| (i as f64 / ns as f64, j as f64 / nt as f64);
         for k in 0..4 {
             let (a, b) = (q[k], q[(k + 1) % 4]);
             let (i0, j0) = corner[k];
             let (i1, j1) = corner[(k + 1) % 4];
+            // Edges 0 → 1 and 2 → 3 run along s, the other two along t.
+            let n = if k % 2 == 0 { ns } else { nt };
             for m in 1..n {
                 // The m-th point from a towards b, keyed from the edge's lower-numbered node.
                 let key = if a < b {
@@ -527,8 +530,8 @@ pub fn teeth_slave_points(face: &FaceModel) -> (Vec<SurfacePoint>, Vec<f64>) {
                 slot[i][j] = id;
             }
         }
-        for (i, row) in slot.iter_mut().enumerate().take(n).skip(1) {
-            for (j, id) in row.iter_mut().enumerate().take(n).skip(1) {
+        for (i, row) in slot.iter_mut().enumerate().take(ns).skip(1) {
+            for (j, id) in row.iter_mut().enumerate().take(nt).skip(1) {
                 let (s, t) = param(i, j);
                 *id = points.len();
                 points.push(SurfacePoint::bilinear(*q, s, t));
@@ -536,8 +539,8 @@ pub fn teeth_slave_points(face: &FaceModel) -> (Vec<SurfacePoint>, Vec<f64>) {
             }
         }
         let at = |(i, j): (usize, usize)| points[slot[i][j]].position(rest);
-        for i in 0..n {
-            for j in 0..n {
+        for i in 0..ns {
+            for j in 0..nt {
                 let sub = [(i, j), (i + 1, j), (i + 1, j + 1), (i, j + 1)];
                 let ar = 0.5
                     * (at(sub[2]) - at(sub[0]))

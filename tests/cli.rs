@@ -49,8 +49,10 @@ fn contact_iterations_augmentations_and_step_options_reach_the_solver() {
     // 50 ms steps: plain rejection halves some of them where the lips slide over the incisal
     // crest and meet the moving lower teeth; the default contact iteration, or one multiplier
     // pass, carries more of them. Measured in session 19 (the teeth contact's slave lattice):
-    // 54 solves plain, 44 with the iteration, 45 with the pass. Until then the scenario was
-    // 20 ms steps (session 12: 101 / 53 / 48), which no longer halve at all (29 solves each).
+    // 54 solves plain, 44 with the iteration, 45 with the pass; session 20 (per-direction
+    // lattice, edge row off the edge by the arch's sag): 56 / 48 / 49. Until session 19 the
+    // scenario was 20 ms steps (session 12: 101 / 53 / 48), which no longer halve at all (29
+    // solves each).
     assert!(i < p, "{i} factorisations with the iteration, {p} without");
     assert!(a < p, "{a} factorisations with the pass, {p} without");
     assert!(
@@ -61,15 +63,16 @@ fn contact_iterations_augmentations_and_step_options_reach_the_solver() {
 
 #[test]
 fn the_local_error_control_carries_steps_that_fail_without() {
-    // Measured in session 19: jaw16 at the coarse level with 50 ms steps. With the local error
+    // Measured in session 20: jaw16 at the coarse level with 100 ms steps. With the local error
     // control off, a step is accepted with its error unchecked and a later one runs the lips
-    // into the upper teeth beyond what halving resolves: refused with the contact iteration
-    // (0.88 mm, solver.maxPenetration), without it (0.62 mm) and without it at depth 12 (a
-    // point deepens 0.04 -> 0.145 mm in one step, solver.maxPenetrationIncrease). With the
-    // default control (0.5 mm) the inaccurate steps are halved and the run takes 44 solves.
-    // (Sessions 9-18 used jaw16 at 10 ms with the deep attachments' edges at 21 / 21 mm, where
-    // depth 12 also carried the run; with the slave lattice that run halves no step.)
-    let base = jaw16(&["--level", "0", "--step-ms", "50", "--comm-ms", "50"]);
+    // into the teeth faster than halving resolves: refused with the contact iteration (the
+    // lower teeth, 0 -> 0.178 mm in one step, solver.maxPenetrationIncrease), without it (the
+    // upper teeth, 0 -> 0.190 mm) and without it at depth 12 (0.080 -> 0.180 mm). With the
+    // default control the inaccurate steps are halved and the run takes 86 solves. (Session 19
+    // used 50 ms steps, which since session 20's finer deep faces at rest and per-direction
+    // slave lattice complete without the control too, in 24 / 52 / 52 solves; sessions 9-18
+    // jaw16 at 10 ms with the deep attachments' edges at 21 / 21 mm.)
+    let base = jaw16(&["--level", "0", "--step-ms", "100", "--comm-ms", "100"]);
     let mut off = base.clone();
     off.extend(["--max-step-error-mm", "inf"]);
     let mut plain_off = off.clone();
@@ -88,7 +91,7 @@ fn the_local_error_control_carries_steps_that_fail_without() {
     let jaw = controlled["jaw_opening"].as_f64().unwrap();
     assert!((jaw - 16.0).abs() < 0.5, "jaw opening {jaw} mm");
     let solves = controlled["newton_iterations"].as_u64().unwrap();
-    assert!(solves < 80, "{solves} solves with the error control");
+    assert!(solves < 120, "{solves} solves with the error control");
     let worst = controlled["max_step_error_mm"].as_f64().unwrap();
     assert!(worst <= 0.5, "accepted local error estimate {worst} mm");
 }

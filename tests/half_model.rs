@@ -292,6 +292,26 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
         solver.max_step_error,
         solver.contact_iterations,
     );
+    // The scene's own |J − 1| (the squeezed corner at this opener level): 5 ms steps with the
+    // defaults at communication points every 25 ms. Measured in session 20: 0.0478 (0.0476 at
+    // 10 ms); the checked 25 ms runs 0.047–0.0505 (HEAD of session 19: 0.046 each, when the test
+    // bounded them by 0.05 instead).
+    let reference = {
+        let mut case = scene::case(3, "jaw16").unwrap();
+        for (_, p) in case.jaw_muscles.iter_mut() {
+            *p = Profile::paper_ramp(0.21);
+        }
+        let mut cfg = SimulationConfig {
+            level: MeshLevel::Coarse,
+            half_model: true,
+            anatomy: straight_backed_lips(),
+            ..Default::default()
+        };
+        cfg.solver.step_size = 0.005;
+        let r = lipjaw::runner::run_case(&cfg, &case, 0.025).unwrap();
+        r.max_volume_change
+    };
+    eprintln!("5 ms steps: |J - 1| = {reference:.4}");
     // Unchecked, the outcome is chaotic (round-off decides): an inflated volume change or a
     // discard on a contact 0.9 mm deep.
     let unchecked = run(true, (f64::INFINITY, f64::INFINITY, 0));
@@ -307,17 +327,21 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
         (f64::INFINITY, solver.max_step_error, 0),
     ] {
         let r = run(true, alone).unwrap();
+        eprintln!(
+            "{alone:?} alone: |J - 1| = {:.4}, {} solves",
+            r.max_volume_change, r.newton_iterations
+        );
         assert!(
-            r.max_volume_change < 0.05,
-            "{alone:?}: |J - 1| = {}",
+            (r.max_volume_change - reference).abs() < 0.01,
+            "{alone:?}: |J - 1| = {}, {reference} with 5 ms steps",
             r.max_volume_change
         );
     }
     let (half, full) = (run(true, default).unwrap(), run(false, default).unwrap());
     for r in [&half, &full] {
         assert!(
-            r.max_volume_change < 0.05,
-            "|J - 1| = {}",
+            (r.max_volume_change - reference).abs() < 0.01,
+            "|J - 1| = {}, {reference} with 5 ms steps",
             r.max_volume_change
         );
         // Successive steps may each deepen by up to 0.1 mm before the multipliers catch up

@@ -184,10 +184,11 @@ impl PenetrationAudit {
             .filter(|q| q.iter().all(|&n| free[n]))
         {
             // Twice the contact's divisions: every midpoint between its slave points is probed.
-            let n = 2 * rule.divisions(rest, q);
-            for i in 0..=n {
-                for j in 0..=n {
-                    deep_probes.push(Probe::at(*q, i as f64 / n as f64, j as f64 / n as f64));
+            let (ns, nt) = rule.divisions(rest, q);
+            let (ns, nt) = (2 * ns, 2 * nt);
+            for i in 0..=ns {
+                for j in 0..=nt {
+                    deep_probes.push(Probe::at(*q, i as f64 / ns as f64, j as f64 / nt as f64));
                 }
             }
         }

@@ -7,10 +7,10 @@
 //! a chord through that crest (the penetration audit measured up to 1.24 mm in the paper's runs
 //! before session 19),
 //! and a chord of length h over curvature κ sags κh²/8 into it. [`LatticeRule`] puts an
-//! (N + 1) × (N + 1) lattice of points on each quad, N chosen so that the lattice spacing is at
-//! most h with κh²/8 = [`CREST_SAG`] on the faces that can reach the crest, and at most
-//! [`FAR_SPACING`] elsewhere. The penetration audit probes each quad at twice these divisions,
-//! between the points.
+//! (N_s + 1) × (N_t + 1) lattice of points on each quad, N_s and N_t chosen so that the lattice
+//! spacing along both parameters is at most h with κh²/8 = [`CREST_SAG`] on the faces that can
+//! reach the crest, and at most [`FAR_SPACING`] elsewhere. The penetration audit probes each
+//! quad at twice these divisions, between the points.
 
 use super::TeethProfile;
 use crate::Vec3;
@@ -65,9 +65,12 @@ impl LatticeRule {
         }
     }
 
-    /// Divisions N of the quad `q` (corner nodes, rest positions `rest`): its longest edge over
-    /// the spacing that applies to it, rounded up.
-    pub fn divisions(&self, rest: &[Vec3], q: &[usize; 4]) -> usize {
+    /// Divisions (N_s, N_t) of the quad `q` (corner nodes, rest positions `rest`) along its
+    /// parameters s (corner 0 → 1, 3 → 2) and t (corner 0 → 3, 1 → 2): the longer of the two
+    /// edges along each over the spacing that applies to the quad, rounded up. Each lattice
+    /// cell then spans at most that spacing along both of its sides, however elongated the quad
+    /// (the deep faces run up to 5 : 1).
+    pub fn divisions(&self, rest: &[Vec3], q: &[usize; 4]) -> (usize, usize) {
         let (y0, y1) = q
             .iter()
             .fold((f64::INFINITY, f64::NEG_INFINITY), |(lo, hi), &n| {
@@ -79,10 +82,9 @@ impl LatticeRule {
         } else {
             self.far_spacing
         };
-        let longest = (0..4)
-            .map(|k| (rest[q[k]] - rest[q[(k + 1) % 4]]).norm())
-            .fold(0.0, f64::max);
-        ((longest / h).ceil() as usize).max(1)
+        let edge = |a: usize, b: usize| (rest[q[a]] - rest[q[b]]).norm();
+        let n = |l: f64| ((l / h).ceil() as usize).max(1);
+        (n(edge(0, 1).max(edge(3, 2))), n(edge(0, 3).max(edge(1, 2))))
     }
 }
 
@@ -122,16 +124,20 @@ mod tests {
     #[test]
     fn quads_near_the_crest_are_divided_finer() {
         let r = LatticeRule::for_teeth(&[profile()]);
-        let quad = |y: f64| {
+        // A quad 4 mm wide and `h` high from height y.
+        let quad = |y: f64, h: f64| {
             vec![
                 Vec3::new(0.0, y, 0.0),
                 Vec3::new(4e-3, y, 0.0),
-                Vec3::new(4e-3, y + 4e-3, 0.0),
-                Vec3::new(0.0, y + 4e-3, 0.0),
+                Vec3::new(4e-3, y + h, 0.0),
+                Vec3::new(0.0, y + h, 0.0),
             ]
         };
-        assert_eq!(r.divisions(&quad(-4e-3), &[0, 1, 2, 3]), 9);
-        assert_eq!(r.divisions(&quad(10e-3), &[0, 1, 2, 3]), 2);
-        assert_eq!(r.divisions(&quad(-12e-3), &[0, 1, 2, 3]), 2);
+        assert_eq!(r.divisions(&quad(-4e-3, 4e-3), &[0, 1, 2, 3]), (9, 9));
+        assert_eq!(r.divisions(&quad(10e-3, 4e-3), &[0, 1, 2, 3]), (2, 2));
+        assert_eq!(r.divisions(&quad(-12e-3, 4e-3), &[0, 1, 2, 3]), (2, 2));
+        // An elongated quad is divided along each side by that side's length.
+        assert_eq!(r.divisions(&quad(-4e-3, 1e-3), &[0, 1, 2, 3]), (9, 3));
+        assert_eq!(r.divisions(&quad(-4e-3, 1e-3), &[1, 2, 3, 0]), (3, 9));
     }
 }

@@ -162,9 +162,10 @@ const LOWER_INCISAL_RADIUS_MM: f64 = 1.0;
 
 /// How far (mm) the deep surface's line below the upper incisal edge (the vestibule, see
 /// [`vestibule_slope`]) may cut into the teeth: the bound on penetration. It bounds
-/// that line, not every face between nodes; what the faces cut at rest is the audit's
-/// measurement (`tests/penetration_audit.rs`: at most 0.075 mm on levels 1–3 of the default
-/// anatomy, 0.34 mm on level 0).
+/// that line in the section, not every face between nodes; with the edge row standing off the
+/// edge by the arch's sag ([`Geometry::edge_lift`]) what the faces cut at rest is the audit's
+/// measurement (`tests/penetration_audit.rs`: 0.087 / 0.097 / 0.096 mm on levels 1–3 of the
+/// default anatomy, 0.357 mm on level 0).
 pub const DEEP_CHORD_TOLERANCE_MM: f64 = 0.1;
 
 fn smoothstep(x: f64, a: f64, b: f64) -> f64 {
@@ -304,6 +305,8 @@ struct Geometry {
     /// The grid height of the row moved to the upper incisal edge and its shift there
     /// ([`edge_row`]), if any.
     edge_row: Option<(f64, f64)>,
+    /// The grid's columns (u, mm, ascending), for [`Geometry::edge_lift`].
+    columns: Vec<f64>,
 }
 
 impl Geometry {
@@ -398,13 +401,39 @@ impl Geometry {
     /// incisal edge ([`Geometry::vestibule`]) except on the edge row, which stays on them.
     fn mapped(&self, u: f64, v: f64, vg: f64, w: f64) -> Vec3 {
         let (v, lift) = match self.edge_row {
-            Some((row, shift)) if row == vg => (v + shift * self.lateral(u) + self.bow(u, vg), 0.0),
+            Some((row, shift)) if row == vg => (
+                v + shift * self.lateral(u) + self.bow(u, vg),
+                self.edge_lift(u),
+            ),
             _ => {
                 let v = v + self.bow(u, vg);
                 (v, self.vestibule(u, v))
             }
         };
         self.position(u, v, w, self.margin(u, vg), lift)
+    }
+    /// How far the edge row's node in column `u` stands off the incisal edge: the sag of the
+    /// arch between it and its farther neighbouring column, Δu²/(8R), weighted by
+    /// [`Geometry::lateral`]. The faces from the edge row down the vestibule line chord the
+    /// edge across the arch as well as in the section, and the two add up: at level 1 the audit
+    /// found 0.123 mm at rest with the nodes on the edge, where the line alone cuts 0.1 mm
+    /// ([`DEEP_CHORD_TOLERANCE_MM`]) and 4.4 mm columns on the 57.5 mm arch sag 0.042 mm; with
+    /// the lift 0.087 mm (session 20). Lowering the tolerance instead (0.05 mm: slope 0.61,
+    /// 0.085 mm) bridged a 1.4 mm vestibule on levels 0–1 too and lost a finding (deep ring 4's
+    /// Pl fell below ring 3's).
+    fn edge_lift(&self, u: f64) -> f64 {
+        let c = &self.columns;
+        let Ok(i) = c.binary_search_by(|x| x.total_cmp(&u)) else {
+            return 0.0;
+        };
+        let du = [
+            i.checked_sub(1).map(|k| u - c[k]),
+            c.get(i + 1).map(|x| x - u),
+        ]
+        .into_iter()
+        .flatten()
+        .fold(0.0, f64::max);
+        self.lateral(u) * du * du / (8.0 * self.a.arch_radius_mm)
     }
     /// The smooth map the fibres follow: [`Geometry::mapped`] at (u, v, v, w) without the
     /// deep surface's adjustments to the teeth at rest (the edge row's move and the
@@ -465,6 +494,7 @@ fn build_validated(
         a,
         vestibule_slope: 0.0,
         edge_row: None,
+        columns: Vec::new(),
     };
     let e = a.upper_incisor_edge_mm;
     let teeth = TeethProfile {
@@ -563,6 +593,7 @@ fn build_validated(
     // The grid row nearest the upper incisal edge is moved to the edge's height where the deep
     // surface lies on the teeth (see `edge_row`, applied in `Geometry::mapped`).
     geo.edge_row = edge_row(&vs, j0, a.upper_incisor_edge_mm).map(|(j, shift)| (vs[j], shift));
+    geo.columns = us.clone();
     let geo = geo;
     let place = |u: f64,
                  vg: f64,
@@ -1134,27 +1165,53 @@ mod tests {
             let mut on_edge = 0;
             let mut columns = std::collections::BTreeSet::new();
             let mut off = 0.0f64;
+            let mut edge_gaps = Vec::new();
             for &n in &f.deep_free_nodes {
                 let p = f.mesh.nodes[n];
                 // No deep node lies inside the teeth.
                 assert!(f.teeth.gap(&p).0 > -1e-12, "{level:?}: node {n} at {p:?}");
                 let u = r * (p.x * 1e3).atan2(p.z * 1e3 + r);
-                if u.abs() < u0 {
+                // (The corner column u = u₀ itself is lateral; 1e-6 mm absorbs the rounding of
+                // the angle.)
+                if u.abs() < u0 - 1e-6 {
                     continue;
                 }
-                columns.insert((u * 1e6).round() as i64);
+                columns.insert((u * 1e3).round() as i64);
                 if p.y < e - 1e-9 {
                     off = off.max(f.teeth.gap(&p).0);
                 }
-                on_edge += usize::from((p.y - e).abs() < 1e-12);
+                if (p.y - e).abs() < 1e-12 {
+                    on_edge += 1;
+                    if u.abs() > u0 + 1e-6 {
+                        edge_gaps.push((u, f.teeth.gap(&p).0 * 1e3));
+                    }
+                }
             }
-            // Every lateral column has its deep node on the edge; below it the nodes stand off
+            // Every lateral column has its deep node on the edge's height, standing off the
+            // teeth by the arch's sag to its farther neighbouring column (`Geometry::edge_lift`;
+            // 0.02–0.05 mm at level 1, up to 0.12 mm at level 0); below it the nodes stand off
             // the step on the finer levels only.
             assert!(
                 on_edge == columns.len() && on_edge >= 8,
                 "{level:?}: {on_edge} nodes on the edge, {} lateral columns",
                 columns.len()
             );
+            let cols: Vec<f64> = columns.iter().map(|&c| c as f64 * 1e-3).collect();
+            for &(u, gap) in &edge_gaps {
+                let i = cols.iter().position(|c| (c - u).abs() < 1e-3).unwrap();
+                let du = [
+                    i.checked_sub(1).map(|k| u - cols[k]),
+                    cols.get(i + 1).map(|c| c - u),
+                ]
+                .into_iter()
+                .flatten()
+                .fold(0.0, f64::max);
+                let sag = du * du / (8.0 * r);
+                assert!(
+                    (gap - sag).abs() < 0.02 * sag + 1e-5,
+                    "{level:?}: u {u:.3}: gap {gap:.5} mm, sag {sag:.5} mm"
+                );
+            }
             match level {
                 MeshLevel::Coarse | MeshLevel::Default => assert!(off < 1e-9, "{level:?}: {off}"),
                 _ => assert!(off > 1e-3, "{level:?}: {off}"),
