@@ -35,6 +35,15 @@ fn jaw16<'a>(extra: &[&'a str]) -> Vec<&'a str> {
     v
 }
 
+/// Halvings of a case's steps caused by the contacts (`solver.maxPenetration` and
+/// `solver.maxPenetrationIncrease`).
+fn contact_halvings(c: &serde_json::Value) -> u64 {
+    ["maxPenetration", "maxPenetrationIncrease"]
+        .iter()
+        .map(|k| c["substeps_by_cause"][k].as_u64().unwrap_or(0))
+        .sum()
+}
+
 #[test]
 fn contact_iterations_augmentations_and_step_options_reach_the_solver() {
     let base = jaw16(&["--level", "0", "--step-ms", "50", "--comm-ms", "50"]);
@@ -44,56 +53,92 @@ fn contact_iterations_augmentations_and_step_options_reach_the_solver() {
     let mut with_pass = plain.clone();
     with_pass.extend(["--contact-augmentations", "1"]);
     let (plain, aug) = (one_case(&plain), one_case(&with_pass));
-    let solves = |c: &serde_json::Value| c["factorizations"].as_u64().unwrap();
-    let (p, i, a) = (solves(&plain), solves(&default), solves(&aug));
+    let (p, i, a) = (
+        contact_halvings(&plain),
+        contact_halvings(&default),
+        contact_halvings(&aug),
+    );
     // 50 ms steps: plain rejection halves some of them where the lips slide over the incisal
-    // crest and meet the moving lower teeth; the default contact iteration, or one multiplier
-    // pass, carries more of them. Measured in session 19 (the teeth contact's slave lattice):
-    // 54 solves plain, 44 with the iteration, 45 with the pass; session 20 (per-direction
-    // lattice, edge row off the edge by the arch's sag): 56 / 48 / 49. Until session 19 the
-    // scenario was 20 ms steps (session 12: 101 / 53 / 48), which no longer halve at all (29
-    // solves each).
-    assert!(i < p, "{i} factorisations with the iteration, {p} without");
-    assert!(a < p, "{a} factorisations with the pass, {p} without");
+    // crest and meet the moving lower teeth, a contact deepening more than the bound in one
+    // step; the default contact iteration, or one multiplier pass, resolves those contacts
+    // within the step. Measured in session 20: 4 contact halvings plain, 0 with the iteration,
+    // 1 with the pass (the local error control halves 14 / 18 / 17 besides: 46 / 50 / 50
+    // solves). Until session 20 the test compared the solve counts, which the error control's
+    // halvings decide as much as the contact (session 19: 54 / 44 / 45; session 20: 46 / 50 /
+    // 50); until session 19 the scenario was 20 ms steps (session 12: 101 / 53 / 48 solves),
+    // which no longer halve on the contact at all.
     assert!(
-        a.min(i) >= 10,
-        "{a}, {i}: fewer solves than 50 ms steps in 500 ms"
+        p >= 2,
+        "{p} contact halvings without the iteration: the scenario tests nothing"
+    );
+    assert!(
+        i < p,
+        "{i} contact halvings with the iteration, {p} without"
+    );
+    assert!(a < p, "{a} contact halvings with the pass, {p} without");
+    let solves = |c: &serde_json::Value| c["factorizations"].as_u64().unwrap();
+    assert!(
+        solves(&aug).min(solves(&default)) >= 10,
+        "fewer solves than 50 ms steps in 500 ms"
     );
 }
 
+/// Largest |ours − reference| of Pu, Pl, W, H and the jaw opening (mm).
+fn metric_distance(a: &serde_json::Value, b: &serde_json::Value) -> f64 {
+    ["Pu", "Pl", "W", "H", "jaw_opening"]
+        .iter()
+        .map(|k| (a[k].as_f64().unwrap() - b[k].as_f64().unwrap()).abs())
+        .fold(0.0, f64::max)
+}
+
 #[test]
-fn the_local_error_control_carries_steps_that_fail_without() {
-    // Measured in session 20: jaw16 at the coarse level with 100 ms steps. With the local error
-    // control off, a step is accepted with its error unchecked and a later one runs the lips
-    // into the teeth faster than halving resolves: refused with the contact iteration (the
-    // lower teeth, 0 -> 0.178 mm in one step, solver.maxPenetrationIncrease), without it (the
-    // upper teeth, 0 -> 0.190 mm) and without it at depth 12 (0.080 -> 0.180 mm). With the
-    // default control the inaccurate steps are halved and the run takes 86 solves. (Session 19
-    // used 50 ms steps, which since session 20's finer deep faces at rest and per-direction
-    // slave lattice complete without the control too, in 24 / 52 / 52 solves; sessions 9-18
-    // jaw16 at 10 ms with the deep attachments' edges at 21 / 21 mm.)
+fn the_local_error_control_bounds_the_accepted_error_and_keeps_large_steps_accurate() {
+    // jaw16 at the coarse level with 100 ms steps against the same run with 5 ms internal
+    // steps. Measured in session 20: with the default control (0.2 mm) the largest accepted
+    // local error estimate is 0.19 mm, 88 solves, and the metrics lie within 0.15 mm of the
+    // 5 ms run's (Pu 4.78 against 4.93 mm); with the control off the steps are accepted with
+    // estimates up to 5.15 mm (with the contact iteration; 59 solves) and 0.79 mm (without
+    // it; 33 solves), and the metrics lie 0.98 mm (H) and 0.63 mm (Pu) off.
+    // (Sessions 9–19 asserted that the uncontrolled runs were refused, on a contact that
+    // deepened too far once an inaccurate step had been accepted: jaw16 at 10 ms, then at
+    // 50 ms in session 19, at 100 ms in session 20's first change; whether an uncontrolled
+    // run happens to fail is chaotic, its error is not.)
     let base = jaw16(&["--level", "0", "--step-ms", "100", "--comm-ms", "100"]);
+    let reference = one_case(&jaw16(&[
+        "--level",
+        "0",
+        "--step-ms",
+        "5",
+        "--comm-ms",
+        "100",
+    ]));
+    let controlled = one_case(&base);
+    let jaw = controlled["jaw_opening"].as_f64().unwrap();
+    assert!((jaw - 16.0).abs() < 0.5, "jaw opening {jaw} mm");
+    let worst = controlled["max_step_error_mm"].as_f64().unwrap();
+    assert!(worst <= 0.2, "accepted local error estimate {worst} mm");
+    let near = metric_distance(&controlled, &reference);
+    assert!(
+        near < 0.3,
+        "{near} mm from the 5 ms run with the error control"
+    );
     let mut off = base.clone();
     off.extend(["--max-step-error-mm", "inf"]);
     let mut plain_off = off.clone();
     plain_off.extend(["--contact-iterations", "0"]);
-    let mut deeper = plain_off.clone();
-    deeper.extend(["--max-substep-depth", "12"]);
-    for args in [&off, &plain_off, &deeper] {
-        let out = lipjaw(args);
-        let err = String::from_utf8_lossy(&out.stderr);
+    for args in [&off, &plain_off] {
+        let r = one_case(args);
+        let worst = r["max_step_error_mm"].as_f64().unwrap();
         assert!(
-            !out.status.success() && err.contains("maxPenetration"),
-            "{args:?}: the scenario no longer fails without the error control: {err}"
+            worst > 0.5,
+            "{args:?}: accepted local error estimate {worst} mm"
+        );
+        let far = metric_distance(&r, &reference);
+        assert!(
+            far > 2.0 * near,
+            "{args:?}: {far} mm from the 5 ms run without the control, {near} with it"
         );
     }
-    let controlled = one_case(&base);
-    let jaw = controlled["jaw_opening"].as_f64().unwrap();
-    assert!((jaw - 16.0).abs() < 0.5, "jaw opening {jaw} mm");
-    let solves = controlled["newton_iterations"].as_u64().unwrap();
-    assert!(solves < 120, "{solves} solves with the error control");
-    let worst = controlled["max_step_error_mm"].as_f64().unwrap();
-    assert!(worst <= 0.5, "accepted local error estimate {worst} mm");
 }
 
 #[test]

@@ -100,11 +100,14 @@ fn experiments_1_and_2_reproduce_the_findings_or_report_the_disagreement() {
         // between the teeth contact's slave points: the 0.1 mm beyond the rest chords.
         // With the nodes alone as slaves the faces chorded across the incisal crest by up to
         // 1.24 mm more than at rest (U4L2, session 18); with the slave lattice (session 19) every
-        // run stays within 0.09 mm (U3L3 0.090, D4 0.081 mm).
+        // run stays within 0.09 mm (U3L3 0.090, D4 0.081 mm). Since session 20 (the deep
+        // surface off the teeth by the arch's sag) within 0.079 mm beyond rest (U4L2) and
+        // 0.095 mm in all (D2; 0.123 mm at rest before).
         assert!(
-            r.max_overlap.lip_teeth_beyond_rest_mm <= 0.1,
-            "{}: lips {:.3} mm into the teeth beyond their rest chords",
+            r.max_overlap.lip_teeth_beyond_rest_mm <= 0.1 && r.max_overlap.lip_teeth_mm <= 0.1,
+            "{}: lips {:.3} mm into the teeth, {:.3} mm beyond their rest chords",
             r.name,
+            r.max_overlap.lip_teeth_mm,
             r.max_overlap.lip_teeth_beyond_rest_mm
         );
     }

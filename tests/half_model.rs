@@ -293,9 +293,10 @@ fn the_half_model_follows_the_full_model_at_large_steps() {
         solver.contact_iterations,
     );
     // The scene's own |J − 1| (the squeezed corner at this opener level): 5 ms steps with the
-    // defaults at communication points every 25 ms. Measured in session 20: 0.0478 (0.0476 at
-    // 10 ms); the checked 25 ms runs 0.047–0.0505 (HEAD of session 19: 0.046 each, when the test
-    // bounded them by 0.05 instead).
+    // defaults at communication points every 25 ms. Measured in session 20: 0.0470; the checked
+    // 25 ms runs 0.0456–0.0470 (0.046 each in session 19, when the test bounded them by 0.05
+    // instead; an intermediate version of session 20's deep surface read 0.0478 at 5 ms and
+    // 0.0505 with the increase bound alone).
     let reference = {
         let mut case = scene::case(3, "jaw16").unwrap();
         for (_, p) in case.jaw_muscles.iter_mut() {

@@ -223,12 +223,14 @@ fn experiment_3_reproduces_the_findings() {
                 r.max_penetration_mm
             );
             // The audit in the deformed mesh (session 16): the lips do not overlap, and the deep
-            // faces sliding over the incisal edges chord into them by at most about a
-            // millimetre more than at rest (jaw16 1.08 mm), no lip through a tooth.
+            // faces sliding over the incisal edges stay within the 0.1 mm of the teeth,
+            // in all and beyond their rest chords (session 20: at most 0.086 mm in all, 0.076
+            // beyond rest, jaw21; until session 19's slave lattice they chorded the edges up to
+            // 1.08 mm beyond rest, jaw16, and this test bounded that by 1.5 mm).
             eprintln!("{}: audited {:?}", c.name, r.max_overlap);
             assert!(r.max_overlap.lip_lip_mm <= 0.1, "{:?}", r.max_overlap);
             assert!(
-                r.max_overlap.lip_teeth_beyond_rest_mm < 1.5,
+                r.max_overlap.lip_teeth_beyond_rest_mm <= 0.1 && r.max_overlap.lip_teeth_mm <= 0.1,
                 "{:?}",
                 r.max_overlap
             );

@@ -43,7 +43,7 @@ fn at_rest_the_lips_do_not_overlap_and_the_chords_of_the_incisor_edge_are_measur
     assert_eq!(o.lip_teeth_beyond_rest_mm, 0.0);
     // The deep surface's nodes lie on the teeth, and lateral of the margin's clearance a node
     // row lies on the upper incisal edge, so its faces do not chord the edge (1.7 mm without
-    // that row); what is left is the faces' sag over the convex bends of the profile: 0.087 mm
+    // that row); what is left is the faces' sag over the convex bends of the profile: 0.086 mm
     // on the audit's 0.25 mm probes near the crest (see the next test).
     assert!(o.lip_teeth_mm < 0.1, "{o:?}");
 }
@@ -54,11 +54,11 @@ fn at_rest_the_deep_faces_keep_out_of_the_teeth_on_every_level() {
     // (0.25 mm near the incisal crest): at rest what it finds is the faces' chord below the
     // crest, 0.19 mm below the edge between two columns, where the deep surface leaves the
     // edge along the vestibule line (its own tolerance 0.1 mm in the section) and the faces
-    // chord the arch besides: 0.123, 0.117, 0.106 mm on levels 1–3 with the edge row on the
-    // edge (session 19); with it standing off by the arch's sag between its columns (session
-    // 20) 0.357, 0.087, 0.097, 0.096 mm on levels 0–3. The coarse level's 4 mm columns twist
-    // across the mouth corners, where the edge row rises onto the edge over one ring width
-    // (0.375 mm before the lift), the bound exceeded there alone. The contact takes
+    // chord the arch besides: 0.123, 0.117, 0.106 mm on levels 1–3 with the nodes on the teeth
+    // (session 19); with the deep surface standing off by the arch's sag between its columns
+    // (session 20) 0.342, 0.086, 0.095, 0.095 mm on levels 0–3. The coarse level's 4 mm columns
+    // twist across the mouth corners, where the edge row rises onto the edge over one ring
+    // width (0.375 mm before the lift), the bound exceeded there alone. The contact takes
     // each slave point's rest depth as its zero, so the rest posture carries no contact force,
     // and the runs' audit reports the depth beyond rest besides.
     let depths: Vec<f64> = MeshLevel::ALL
@@ -74,7 +74,7 @@ fn at_rest_the_deep_faces_keep_out_of_the_teeth_on_every_level() {
             o.lip_teeth_mm
         })
         .collect();
-    for (d, bound) in depths.iter().zip([0.37, 0.1, 0.1, 0.1]) {
+    for (d, bound) in depths.iter().zip([0.35, 0.1, 0.1, 0.1]) {
         assert!(d < &bound, "{depths:?}");
     }
 }

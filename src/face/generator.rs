@@ -162,10 +162,10 @@ const LOWER_INCISAL_RADIUS_MM: f64 = 1.0;
 
 /// How far (mm) the deep surface's line below the upper incisal edge (the vestibule, see
 /// [`vestibule_slope`]) may cut into the teeth: the bound on penetration. It bounds
-/// that line in the section, not every face between nodes; with the edge row standing off the
-/// edge by the arch's sag ([`Geometry::edge_lift`]) what the faces cut at rest is the audit's
-/// measurement (`tests/penetration_audit.rs`: 0.087 / 0.097 / 0.096 mm on levels 1–3 of the
-/// default anatomy, 0.357 mm on level 0).
+/// that line in the section, not every face between nodes; with the deep surface standing off
+/// the teeth by the arch's sag ([`Geometry::arch_sag`]) what the faces cut at rest is the
+/// audit's measurement (`tests/penetration_audit.rs`: 0.086 / 0.095 / 0.095 mm on levels 1–3
+/// of the default anatomy, 0.342 mm on level 0).
 pub const DEEP_CHORD_TOLERANCE_MM: f64 = 0.1;
 
 fn smoothstep(x: f64, a: f64, b: f64) -> f64 {
@@ -305,7 +305,7 @@ struct Geometry {
     /// The grid height of the row moved to the upper incisal edge and its shift there
     /// ([`edge_row`]), if any.
     edge_row: Option<(f64, f64)>,
-    /// The grid's columns (u, mm, ascending), for [`Geometry::edge_lift`].
+    /// The grid's columns (u, mm, ascending), for [`Geometry::arch_sag`].
     columns: Vec<f64>,
 }
 
@@ -397,31 +397,34 @@ impl Geometry {
     }
     /// Position of grid point (u, `vg`, w), its height moved to `v` by the rest opening, onto
     /// the incisal edge on the edge row (weighted by [`Geometry::lateral`]) and bowed, with the
-    /// margin's clearance and taper, and the deep surface standing off the teeth below the
-    /// incisal edge ([`Geometry::vestibule`]) except on the edge row, which stays on them.
+    /// margin's clearance and taper, and the deep surface standing off the teeth by the arch's
+    /// sag between columns ([`Geometry::arch_sag`]) and below the incisal edge
+    /// ([`Geometry::vestibule`]) except on the edge row, which stays on the edge.
     fn mapped(&self, u: f64, v: f64, vg: f64, w: f64) -> Vec3 {
         let (v, lift) = match self.edge_row {
-            Some((row, shift)) if row == vg => (
-                v + shift * self.lateral(u) + self.bow(u, vg),
-                self.edge_lift(u),
-            ),
+            Some((row, shift)) if row == vg => (v + shift * self.lateral(u) + self.bow(u, vg), 0.0),
             _ => {
                 let v = v + self.bow(u, vg);
                 (v, self.vestibule(u, v))
             }
         };
-        self.position(u, v, w, self.margin(u, vg), lift)
+        self.position(u, v, w, self.margin(u, vg), lift + self.arch_sag(u))
     }
-    /// How far the edge row's node in column `u` stands off the incisal edge: the sag of the
-    /// arch between it and its farther neighbouring column, Δu²/(8R), weighted by
-    /// [`Geometry::lateral`]. The faces from the edge row down the vestibule line chord the
-    /// edge across the arch as well as in the section, and the two add up: at level 1 the audit
-    /// found 0.123 mm at rest with the nodes on the edge, where the line alone cuts 0.1 mm
-    /// ([`DEEP_CHORD_TOLERANCE_MM`]) and 4.4 mm columns on the 57.5 mm arch sag 0.042 mm; with
-    /// the lift 0.087 mm (session 20). Lowering the tolerance instead (0.05 mm: slope 0.61,
-    /// 0.085 mm) bridged a 1.4 mm vestibule on levels 0–1 too and lost a finding (deep ring 4's
-    /// Pl fell below ring 3's).
-    fn edge_lift(&self, u: f64) -> f64 {
+    /// How far the deep surface in column `u` stands off the teeth: the sag of the arch
+    /// between it and its farther neighbouring column, Δu²/(8R) (0.02–0.05 mm at level 1, up
+    /// to 0.12 mm on level 0's widest columns). A deep face between two columns on the teeth
+    /// chords the arch; from nodes that far out it touches the teeth instead of cutting in.
+    /// Measured on the audit (session 20, `tests/penetration_audit.rs`): at rest the faces from
+    /// the edge row down the vestibule line cut the crest by 0.123 mm at level 1 with the
+    /// nodes on the teeth, where the line alone cuts 0.1 mm ([`DEEP_CHORD_TOLERANCE_MM`]) and
+    /// 4.4 mm columns on the 57.5 mm arch sag 0.042 mm; 0.086 mm with the nodes off by the sag.
+    /// In the runs the points of the upper lip's faces that slide down over the crest (jaw21)
+    /// carried their rest depth there (0.044 mm; the contact measures each point from its rest
+    /// depth) and reached 0.109 mm with the edge row alone lifted; with every row, 0.086 mm.
+    /// Lowering the vestibule line's tolerance instead (0.05 mm: slope 0.61, 0.085 mm at rest)
+    /// bridged a 1.4 mm vestibule on levels 0–1 too and lost a finding (deep ring 4's Pl fell
+    /// below ring 3's).
+    fn arch_sag(&self, u: f64) -> f64 {
         let c = &self.columns;
         let Ok(i) = c.binary_search_by(|x| x.total_cmp(&u)) else {
             return 0.0;
@@ -433,7 +436,7 @@ impl Geometry {
         .into_iter()
         .flatten()
         .fold(0.0, f64::max);
-        self.lateral(u) * du * du / (8.0 * self.a.arch_radius_mm)
+        du * du / (8.0 * self.a.arch_radius_mm)
     }
     /// The smooth map the fibres follow: [`Geometry::mapped`] at (u, v, v, w) without the
     /// deep surface's adjustments to the teeth at rest (the edge row's move and the
@@ -1102,13 +1105,26 @@ mod tests {
                 assert_eq!(y1.signum(), y0.signum());
             }
         }
-        // The deep margin nodes at the midline stand the clearance in front of the teeth.
+        // The deep margin nodes at the midline stand the clearance in front of the teeth, on
+        // top of the arch's sag between their columns (`Geometry::arch_sag`; the columns are
+        // the same with and without the clearance).
+        let midline_gaps = |f: &FaceModel| -> Vec<f64> {
+            f.upper_margin_nodes
+                .iter()
+                .chain(&f.lower_margin_nodes)
+                .filter(|&&n| f.mesh.nodes[n].x.abs() < 1e-9 && f.deep_free_nodes.contains(&n))
+                .map(|&n| f.teeth.gap(&f.mesh.nodes[n]).0)
+                .collect()
+        };
+        let sag = midline_gaps(&f0);
+        assert!(sag.iter().all(|g| (0.0..0.12e-3).contains(g)), "{sag:?}");
         for (f, want) in [(&f0, 0.0), (&f1, 3e-3)] {
             let mut checked = 0;
             for &n in f.upper_margin_nodes.iter().chain(&f.lower_margin_nodes) {
                 let p = f.mesh.nodes[n];
                 if p.x.abs() < 1e-9 && f.deep_free_nodes.contains(&n) {
                     let (g, _, _) = f.teeth.gap(&p);
+                    let want = want + sag[checked];
                     assert!((g - want).abs() < 1e-9, "gap {g}, expected {want}");
                     checked += 1;
                 }
@@ -1164,8 +1180,8 @@ mod tests {
             let f = build_face(&a, level).unwrap();
             let mut on_edge = 0;
             let mut columns = std::collections::BTreeSet::new();
-            let mut off = 0.0f64;
-            let mut edge_gaps = Vec::new();
+            // (u mm, y m, gap mm) of the lateral deep nodes beyond the corner column.
+            let mut gaps = Vec::new();
             for &n in &f.deep_free_nodes {
                 let p = f.mesh.nodes[n];
                 // No deep node lies inside the teeth.
@@ -1177,27 +1193,24 @@ mod tests {
                     continue;
                 }
                 columns.insert((u * 1e3).round() as i64);
-                if p.y < e - 1e-9 {
-                    off = off.max(f.teeth.gap(&p).0);
-                }
-                if (p.y - e).abs() < 1e-12 {
-                    on_edge += 1;
-                    if u.abs() > u0 + 1e-6 {
-                        edge_gaps.push((u, f.teeth.gap(&p).0 * 1e3));
-                    }
+                on_edge += usize::from((p.y - e).abs() < 1e-12);
+                if u.abs() > u0 + 1e-6 {
+                    gaps.push((u, p.y, f.teeth.gap(&p).0 * 1e3));
                 }
             }
-            // Every lateral column has its deep node on the edge's height, standing off the
-            // teeth by the arch's sag to its farther neighbouring column (`Geometry::edge_lift`;
-            // 0.02–0.05 mm at level 1, up to 0.12 mm at level 0); below it the nodes stand off
-            // the step on the finer levels only.
+            // Every lateral column has its deep node on the edge's height.
             assert!(
                 on_edge == columns.len() && on_edge >= 8,
                 "{level:?}: {on_edge} nodes on the edge, {} lateral columns",
                 columns.len()
             );
+            // Each node stands off the teeth by the arch's sag to its farther neighbouring
+            // column (`Geometry::arch_sag`; 0.02–0.05 mm at level 1, up to 0.12 mm at level
+            // 0), on and above the edge exactly; below it the finer levels' nodes stand off the
+            // step besides (the vestibule), the coarser levels' do not.
             let cols: Vec<f64> = columns.iter().map(|&c| c as f64 * 1e-3).collect();
-            for &(u, gap) in &edge_gaps {
+            let mut vestibule = 0.0f64;
+            for &(u, y, gap) in &gaps {
                 let i = cols.iter().position(|c| (c - u).abs() < 1e-3).unwrap();
                 let du = [
                     i.checked_sub(1).map(|k| u - cols[k]),
@@ -1207,14 +1220,24 @@ mod tests {
                 .flatten()
                 .fold(0.0, f64::max);
                 let sag = du * du / (8.0 * r);
-                assert!(
-                    (gap - sag).abs() < 0.02 * sag + 1e-5,
-                    "{level:?}: u {u:.3}: gap {gap:.5} mm, sag {sag:.5} mm"
-                );
+                if y > e - 1e-9 {
+                    assert!(
+                        (gap - sag).abs() < 0.02 * sag + 1e-5,
+                        "{level:?}: u {u:.3}, y {y}: gap {gap:.5} mm, sag {sag:.5} mm"
+                    );
+                } else {
+                    assert!(
+                        gap > sag - 1e-5,
+                        "{level:?}: u {u:.3}, y {y}: {gap} < {sag}"
+                    );
+                    vestibule = vestibule.max(gap - sag);
+                }
             }
             match level {
-                MeshLevel::Coarse | MeshLevel::Default => assert!(off < 1e-9, "{level:?}: {off}"),
-                _ => assert!(off > 1e-3, "{level:?}: {off}"),
+                MeshLevel::Coarse | MeshLevel::Default => {
+                    assert!(vestibule < 0.02 * 0.12, "{level:?}: {vestibule} mm")
+                }
+                _ => assert!(vestibule > 1.0, "{level:?}: {vestibule} mm"),
             }
         }
     }
@@ -1241,13 +1264,16 @@ mod tests {
         );
         assert_eq!(f0.teeth.upper_slope, 0.0);
         assert!(f1.report.min_scaled_jacobian > 0.2);
-        // Above the margin region every free deep node lies on the (receding) teeth surface.
+        // Above the margin region every free deep node lies on the (receding) teeth surface,
+        // off it by the arch's sag between its columns (`Geometry::arch_sag`, at most 0.12 mm
+        // on the coarse level).
         for f in [&f0, &f1] {
             let mut checked = 0;
             for &n in &f.deep_free_nodes {
                 let p = f.mesh.nodes[n];
                 if p.y > 12e-3 {
-                    assert!(f.teeth.gap(&p).0.abs() < 1e-9, "gap {}", f.teeth.gap(&p).0);
+                    let g = f.teeth.gap(&p).0;
+                    assert!(g > -1e-9 && g < 0.12e-3, "gap {g}");
                     checked += 1;
                 }
             }
@@ -1266,7 +1292,8 @@ mod tests {
             let r = p0.y / h;
             if f0.midline_skin.contains(&n) {
                 assert!((p0.z - p1.z - 2e-3 * r).abs() < 1e-9, "skin at y {}", p0.y);
-            } else if f0.teeth.gap(&p0).0.abs() < 1e-9 {
+            } else if (-1e-9..0.12e-3).contains(&f0.teeth.gap(&p0).0) {
+                // A deep node (off the teeth by the arch's sag).
                 assert!((p0.z - p1.z - 3e-3 * r).abs() < 1e-9, "deep at y {}", p0.y);
                 deep_checked += 1;
             }

@@ -69,15 +69,22 @@ def test_a_sustained_closure_holds_the_lips_closed_without_chatter(fmu_file):
     `solver.contactIterations`) and the contact iteration, default 1, that holds the lips closed
     at either bound. Session 13 made the jaw rows' tangent exact (the mass-derivative term), after
     which the pass alone no longer chatters at 10 mm (A ≤ 0.03 mm²) but still does at 0, 5 and
-    8 mm (A up to 4.5, 4.3, 9.3 mm²), so the check without the iteration runs at 8 mm, where the
-    other three settings hold the lips closed too (A ≤ 0.05 mm²)."""
+    8 mm (A up to 4.5, 4.3, 9.3 mm²), so the check without the iteration ran at 8 mm, where the
+    other three settings held the lips closed too (A ≤ 0.05 mm²).
+
+    Session 20 (the deep surface off the teeth by the arch's sag, the teeth contact's lattice
+    divided per direction) moved the thresholds again: without the iteration the lips now
+    chatter at 10 mm (A up to 7.6 mm² over the last 0.4 s), and at 5 mm until 0.8 s (up to
+    3.0 mm²), but not at 8 mm (0 over the last 0.4 s), so the check without it runs at 10 mm.
+    (An intermediate version, the edge row alone lifted, had the lips alternate between closed
+    and 0.3 mm² at 8 mm with the iteration and one augmentation, from 0.66 to 0.81 s.)"""
     aug = {"solver.contactAugmentations": 1}
     old_bound = {**aug, "solver.maxStepError": 0.5}
     for jaw_mm in (10.0, 8.0):
         assert max(_closure(fmu_file, {}, jaw_mm)) < 0.1, jaw_mm
         assert max(_closure(fmu_file, aug, jaw_mm)) < 0.1, jaw_mm
         assert max(_closure(fmu_file, old_bound, jaw_mm)) < 0.1, jaw_mm
-    chatter = _closure(fmu_file, {**old_bound, "solver.contactIterations": 0}, 8.0)
+    chatter = _closure(fmu_file, {**old_bound, "solver.contactIterations": 0}, 10.0)
     assert max(chatter) > 2.0, "the scenario no longer chatters without the contact iteration"
 
 

@@ -275,10 +275,13 @@ def test_state_restores_bit_for_bit_in_the_closed_loop_setting(fmu):
         assert inst.set_state(s) == OK
         second = drive(inst, inputs, 2 * h, 8, h)
         assert inst.free_state(s) == OK
-        # The continuation took a multiplier pass (a step with two solves and no halving), else
-        # this shows nothing.
-        assert any(o["diagnostics.newtonIterations"] == 2 and o["diagnostics.substeps"] == 0
-                   for o in first), [(o["diagnostics.newtonIterations"], o["diagnostics.substeps"])
-                                     for o in first]
+        # The continuation took a multiplier pass, else this shows nothing: a step with more
+        # solves than its internal steps and halvings, one each (session 20: 8 solves, 4 steps,
+        # 3 halvings at 0.2 s; until then the test looked for a step of two solves and no
+        # halving, which the session's deep surface no longer has: its passes fall in halved
+        # steps).
+        passes = [o["diagnostics.newtonIterations"] - o["diagnostics.internalSteps"]
+                  - o["diagnostics.substeps"] for o in first]
+        assert any(p > 0 for p in passes), passes
     for k, (a, b) in enumerate(zip(first, second)):
         assert same_bits(a, b), f"step {k} after restore differs: {a} vs {b}"
