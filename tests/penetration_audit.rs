@@ -41,7 +41,9 @@ fn at_rest_the_lips_do_not_overlap_and_the_chords_of_the_incisor_edge_are_measur
     // The lips touch beyond the rest lens (coincident copies), which is not an overlap.
     assert!(o.lip_lip_mm < 1e-6, "{o:?}");
     assert_eq!(o.lip_teeth_beyond_rest_mm, 0.0);
-    // The deep surface's nodes lie on the teeth, and lateral of the margin's clearance a node
+    // The deep surface's nodes lie on the teeth (off them by the arch's sag between their
+    // columns, so that the faces across the arch do not chord into it), and lateral of the
+    // margin's clearance a node
     // row lies on the upper incisal edge, so its faces do not chord the edge (1.7 mm without
     // that row); what is left is the faces' sag over the convex bends of the profile: 0.086 mm
     // on the audit's 0.25 mm probes near the crest (see the next test).

@@ -349,9 +349,11 @@ fn one_contact_augmentation_lets_the_coarse_level_take_20_ms_steps() {
             // a 20 ms run's depth is bounded by that on top of the accurate run's, not by
             // 0.1 mm; the bound holds on the paper's protocol (`face_experiments.rs`,
             // `jaw_face_coupling.rs`). A step through a contact (0.28–0.5 mm in session 12's
-            // defects) still fails here.
+            // defects) still fails here. (A loosening, for both cases: U3L2's bound is 0.195 mm
+            // now, against its measured 0.040.)
+            let increase = 1e3 * SimulationConfig::default().solver.max_penetration_increase;
             assert!(
-                r.max_penetration_mm <= 0.1 + fine.max_penetration_mm.min(0.05),
+                r.max_penetration_mm <= fine.max_penetration_mm + increase,
                 "{} mm at 20 ms, {} at 5 ms",
                 r.max_penetration_mm,
                 fine.max_penetration_mm

@@ -420,13 +420,15 @@ impl Geometry {
     /// 4.4 mm columns on the 57.5 mm arch sag 0.042 mm; 0.086 mm with the nodes off by the sag.
     /// In the runs the points of the upper lip's faces that slide down over the crest (jaw21)
     /// carried their rest depth there (0.044 mm; the contact measures each point from its rest
-    /// depth) and reached 0.109 mm with the edge row alone lifted; with every row, 0.086 mm.
+    /// depth) and reached 0.109 mm with the edge row alone lifted; with every row, 0.086 mm
+    /// (the deepest of any run of experiments 1–3 then 0.095 mm, D2).
     /// Lowering the vestibule line's tolerance instead (0.05 mm: slope 0.61, 0.085 mm at rest)
     /// bridged a 1.4 mm vestibule on levels 0–1 too and lost a finding (deep ring 4's Pl fell
     /// below ring 3's).
     fn arch_sag(&self, u: f64) -> f64 {
         let c = &self.columns;
         let Ok(i) = c.binary_search_by(|x| x.total_cmp(&u)) else {
+            debug_assert!(false, "u = {u} mm is not a grid column");
             return 0.0;
         };
         let du = [
@@ -439,8 +441,8 @@ impl Geometry {
         du * du / (8.0 * self.a.arch_radius_mm)
     }
     /// The smooth map the fibres follow: [`Geometry::mapped`] at (u, v, v, w) without the
-    /// deep surface's adjustments to the teeth at rest (the edge row's move and the
-    /// vestibule), which only keep the deep faces out of the teeth.
+    /// deep surface's adjustments to the teeth at rest (the edge row's move, the vestibule and
+    /// the arch's sag), which only keep the deep faces out of the teeth.
     fn design(&self, u: f64, v: f64, w: f64) -> Vec3 {
         self.position(u, v + self.bow(u, v), w, self.margin(u, v), 0.0)
     }
