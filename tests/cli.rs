@@ -102,8 +102,8 @@ fn the_local_error_control_bounds_the_accepted_error_and_keeps_large_steps_accur
     // (Sessions 9–19 asserted that the uncontrolled runs were refused, on a contact that
     // deepened too far once an inaccurate step had been accepted: jaw16 at 10 ms, then at
     // 50 ms in session 19, at 100 ms in session 20's first change; whether an uncontrolled
-    // run happens to fail is chaotic, its error is not; so a refusal on a contact bound counts
-    // here as the uncontrolled run going wrong too. The solve bound of those tests, < 80, is
+    // run happens to fail is chaotic, its error is not; so a refused step counts here as the
+    // uncontrolled run going wrong too. The solve bound of those tests, < 80, is
     // gone with them: the controlled run's cost is the accuracy report's subject.)
     let base = jaw16(&["--level", "0", "--step-ms", "100", "--comm-ms", "100"]);
     let reference = one_case(&jaw16(&[
@@ -132,7 +132,9 @@ fn the_local_error_control_bounds_the_accepted_error_and_keeps_large_steps_accur
         let out = lipjaw(args);
         if !out.status.success() {
             let err = String::from_utf8_lossy(&out.stderr);
-            assert!(err.contains("maxPenetration"), "{args:?}: {err}");
+            // A step the solver refuses (a contact too deep, an inverted element), not a
+            // crash or a bad option.
+            assert!(err.contains("step failed"), "{args:?}: {err}");
             continue;
         }
         let v: serde_json::Value = serde_json::from_slice(&out.stdout).expect("JSON on stdout");
