@@ -246,6 +246,9 @@ pub enum Output {
     /// Largest deepening of the lips' deep faces into the teeth over their depth at rest, in
     /// the current posture (mm; [`lipjaw::contact::PenetrationAudit`]). Computed when read.
     TeethOverlapBeyondRest,
+    /// Deepest point of the lips' deep faces inside the teeth in the current posture, the rest
+    /// chords included (mm; [`lipjaw::contact::PenetrationAudit`]). Computed when read.
+    TeethOverlap,
 }
 
 impl Output {
@@ -260,7 +263,7 @@ impl Output {
         Output::JawOpening,
     ];
     /// The diagnostics block (2100 + position), in value-reference order.
-    pub const DIAGNOSTICS: [Output; 8] = [
+    pub const DIAGNOSTICS: [Output; 9] = [
         Output::NewtonIterations,
         Output::Substeps,
         Output::InternalSteps,
@@ -269,16 +272,22 @@ impl Output {
         Output::MaxStepError,
         Output::LipOverlap,
         Output::TeethOverlapBeyondRest,
+        Output::TeethOverlap,
     ];
     /// The outputs of the interpenetration audit, which the instance computes only when one of
     /// them is read ([`Output::audit_value`]): the audit costs about a millisecond per posture.
-    pub const AUDIT: [Output; 2] = [Output::LipOverlap, Output::TeethOverlapBeyondRest];
+    pub const AUDIT: [Output; 3] = [
+        Output::LipOverlap,
+        Output::TeethOverlapBeyondRest,
+        Output::TeethOverlap,
+    ];
 
     /// An audit output's value for the audit of a posture; `None` for the other outputs.
     pub fn audit_value(self, o: &Overlap) -> Option<Value> {
         match self {
             Output::LipOverlap => Some(Value::Real(o.lip_lip_mm)),
             Output::TeethOverlapBeyondRest => Some(Value::Real(o.lip_teeth_beyond_rest_mm)),
+            Output::TeethOverlap => Some(Value::Real(o.lip_teeth_mm)),
             _ => None,
         }
     }
@@ -302,7 +311,9 @@ impl Output {
             Output::MaxVolumeChange => Value::Real(s.max_volume_change),
             Output::MaxPenetration => Value::Real(s.max_penetration_mm),
             Output::MaxStepError => Value::Real(s.max_step_error_mm),
-            Output::LipOverlap | Output::TeethOverlapBeyondRest => Value::Real(0.0),
+            Output::LipOverlap | Output::TeethOverlapBeyondRest | Output::TeethOverlap => {
+                Value::Real(0.0)
+            }
         }
     }
 }
@@ -985,6 +996,15 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             Some(0.0),
             "Largest deepening of the lips' deep faces into the teeth beyond their depth at rest in the current posture, audited in the deformed mesh (computed when read)",
+        ),
+        Output::TeethOverlap => (
+            "diagnostics.teethOverlap",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            Some(0.0),
+            "Deepest point of the lips' deep faces inside the teeth in the current posture, their chords at rest included, audited in the deformed mesh (computed when read)",
         ),
     };
     Variable {

@@ -205,13 +205,18 @@ def test_the_lips_do_not_pass_through_each_other(paper_runs):
 
 def test_no_lip_slips_through_a_tooth(paper_runs):
     # The audit probes the deep faces between the teeth contact's slave points: the issue's
-    # 0.1 mm beyond the rest chords. With the nodes alone as slaves the faces chorded across the
-    # incisal crest by up to 1.24 mm (U4L2, session 18); with the slave lattice (session 19) every
-    # run of experiments 1-3 stays within 0.09 mm at level 1 (README "Limitations").
+    # 0.1 mm, beyond the rest chords and in all. With the nodes alone as slaves the faces chorded
+    # across the incisal crest by up to 1.24 mm (U4L2, session 18); with the slave lattice
+    # (session 19) every run of experiments 1-3 stays within 0.09 mm beyond rest at level 1, and
+    # since session 20 (the deep surface off the teeth by the arch's sag) within 0.079 mm beyond
+    # rest and 0.095 mm in all, the rest chords 0.086 mm (README "Limitations").
     for name, r in paper_runs.items():
         seq = r.history["diagnostics.teethOverlapBeyondRest"]
         assert seq[0] == 0.0, f"{name}: {seq[0]} mm beyond rest at rest"
         assert max(seq) <= 0.1, f"{name}: the lips go {max(seq)} mm deeper into the teeth than at rest"
+        seq = r.history["diagnostics.teethOverlap"]
+        assert 0.0 < seq[0] <= 0.1, f"{name}: the rest chords dip {seq[0]} mm into the teeth"
+        assert max(seq) <= 0.1, f"{name}: the lips are {max(seq)} mm inside the teeth"
 
 
 def test_jaw_stays_at_rest_without_the_jaw_scene(paper_runs):
@@ -247,7 +252,8 @@ def test_fmu_results_equal_the_library_runner(paper_runs, level, n):
         # the runner's maximum over the same points.
         h = paper_runs[c["name"]].history
         for out, key in (("diagnostics.lipOverlap", "max_overlap_lips_mm"),
-                         ("diagnostics.teethOverlapBeyondRest", "max_overlap_teeth_beyond_rest_mm")):
+                         ("diagnostics.teethOverlapBeyondRest", "max_overlap_teeth_beyond_rest_mm"),
+                         ("diagnostics.teethOverlap", "max_overlap_teeth_mm")):
             assert math.isclose(max(h[out]), c[key], rel_tol=1e-9, abs_tol=1e-12), \
                 f"{c['name']} {out}: FMU {max(h[out])!r} vs runner {c[key]!r}"
 

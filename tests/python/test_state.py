@@ -47,14 +47,16 @@ def test_get_set_state_continues_bit_for_bit(fmu, reuse):
 
 
 def test_the_audit_outputs_follow_a_restored_state(fmu):
-    # diagnostics.lipOverlap and diagnostics.teethOverlapBeyondRest are computed when read. The
-    # state is saved before they are read at N0 (so it holds no computed value), and read back
-    # after fmi2SetFMUstate with no step between: they must be the restored posture's.
-    audit = ["diagnostics.teethOverlapBeyondRest", "diagnostics.lipOverlap"]
+    # diagnostics.lipOverlap, .teethOverlapBeyondRest and .teethOverlap are computed when read.
+    # The state is saved before they are read at N0 (so it holds no computed value), and read
+    # back after fmi2SetFMUstate with no step between: they must be the restored posture's.
+    audit = ["diagnostics.teethOverlapBeyondRest", "diagnostics.lipOverlap", "diagnostics.teethOverlap"]
     with Instance(fmu) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0})
         st, at_rest = inst.get_real(audit)
-        assert st == OK and at_rest == [0.0, 0.0], at_rest
+        # At rest nothing overlaps beyond the rest chords, which dip 0.342 mm into the teeth at
+        # level 0 (tests/penetration_audit.rs).
+        assert st == OK and at_rest[:2] == [0.0, 0.0] and 0.3 < at_rest[2] < 0.4, at_rest
         drive(inst, INPUTS, 0.0, N0 - 1)
         t = (N0 - 1) * H
         names = sorted(INPUTS)
