@@ -1119,7 +1119,21 @@ mod tests {
                 .collect()
         };
         let sag = midline_gaps(&f0);
-        assert!(sag.iter().all(|g| (0.0..0.12e-3).contains(g)), "{sag:?}");
+        // The midline column's neighbour: the nearest margin node off the midline, whose arc
+        // length u₁ along the arch gives the sag u₁²/(8R).
+        let r = straight.arch_radius_mm;
+        let u1 = f0
+            .upper_margin_nodes
+            .iter()
+            .map(|&n| f0.mesh.nodes[n] * 1e3)
+            .filter(|p| p.x > 1e-6)
+            .map(|p| r * p.x.atan2(p.z + r))
+            .fold(f64::INFINITY, f64::min);
+        let want_sag = u1 * u1 / (8.0 * r) * 1e-3;
+        assert!(
+            sag.iter().all(|g| (g - want_sag).abs() < 1e-9),
+            "{sag:?} m, the sag of {u1} mm columns is {want_sag} m"
+        );
         for (f, want) in [(&f0, 0.0), (&f1, 3e-3)] {
             let mut checked = 0;
             for &n in f.upper_margin_nodes.iter().chain(&f.lower_margin_nodes) {
