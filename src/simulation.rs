@@ -488,11 +488,7 @@ pub fn teeth_slave_points(face: &FaceModel) -> (Vec<SurfacePoint>, Vec<f64>) {
     let rule = LatticeRule::for_teeth(&[face.teeth, face.lower_teeth]);
     let mut edges: std::collections::HashMap<(usize, usize, usize, usize), usize> =
         Default::default();
-    for q in face
-        .boundary_quads
-        .iter()
-        .filter(|q| q.iter().all(|&m| index[m] != usize::MAX))
-    {
+    for q in face.sliding_deep_quads() {
         let (ns, nt) = rule.divisions(rest, q);
         // Lattice (i, j) ∈ {0..=N_s} × {0..=N_t} of the quad; its corners in cyclic order.
         let corner = [(0, 0), (ns, 0), (ns, nt), (0, nt)];

@@ -362,17 +362,18 @@ impl TeethContact {
     }
 
     /// Measures each slave's gap from its depth in the teeth at `rest` where it starts inside
-    /// them, so that the rest posture is free of contact forces. The mesh's nodes lie on the
-    /// teeth at rest, but the faces between them chord into the curved crest (up to 0.12 mm at
-    /// level 1, the audit's rest depth), and a slave point inside the teeth at rest would push
-    /// the lips off the posture the lip metrics measure from before any muscle acts. Measured
+    /// them, so that the rest posture is free of contact forces. The mesh's nodes lie on (or
+    /// just off) the teeth at rest, but the faces between them chord into the curved crest (up
+    /// to 0.086 mm at level 1 since session 20, 0.123 mm before; the audit's rest depth), and a
+    /// slave point inside the teeth at rest would push the lips off the posture the lip
+    /// metrics measure from before any muscle acts. Measured
     /// (level 1, 0.5 s at rest, no activation): with the offsets no node moves more than
     /// 0.018 mm (0.017 with the nodes alone as slaves); without them (on the anisotropic
     /// lattice that was not kept) 0.11 mm and Pl 0.029 mm (0.015), and on the adopted lattice
     /// the initial push fails five of the seven step-input and large-step scenarios of
     /// `tests/step_acceptance.rs`. The offset travels with its point as the lips slide, so a
     /// point may rest that deep elsewhere; the audit's depth beyond rest bounds what that
-    /// allows (0.090 mm, U3L3).
+    /// allows (0.079 mm, U4L2; 0.090 mm, U3L3, in session 19).
     pub fn with_rest_offsets(mut self, rest: &[Vec3]) -> Self {
         let pose = self.pose_in(rest);
         for i in 0..self.slaves.len() {

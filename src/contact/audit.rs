@@ -172,17 +172,9 @@ impl PenetrationAudit {
                 }
             }
         }
-        let mut free = vec![false; rest.len()];
-        for &n in &face.deep_free_nodes {
-            free[n] = true;
-        }
         let mut deep_probes = Vec::new();
         let rule = LatticeRule::for_teeth(&[face.teeth, face.lower_teeth]);
-        for q in face
-            .boundary_quads
-            .iter()
-            .filter(|q| q.iter().all(|&n| free[n]))
-        {
+        for q in face.sliding_deep_quads() {
             // Twice the contact's divisions: every midpoint between its slave points is probed.
             let (ns, nt) = rule.divisions(rest, q);
             let (ns, nt) = (2 * ns, 2 * nt);

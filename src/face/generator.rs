@@ -905,6 +905,20 @@ fn build_validated(
 }
 
 impl FaceModel {
+    /// The quads of the sliding deep surface: exterior quads whose four nodes are free deep
+    /// nodes (a quad with an attached node does not slide on the teeth). The teeth contact puts
+    /// its slave lattice on these ([`crate::simulation::teeth_slave_points`]) and the
+    /// penetration audit its probes ([`crate::contact::PenetrationAudit`]).
+    pub fn sliding_deep_quads(&self) -> impl Iterator<Item = &[usize; 4]> {
+        let mut free = vec![false; self.mesh.nodes.len()];
+        for &n in &self.deep_free_nodes {
+            free[n] = true;
+        }
+        self.boundary_quads
+            .iter()
+            .filter(move |q| q.iter().all(|&n| free[n]))
+    }
+
     /// Element sets by the paper's names: `upper.S1` … and node sets `skull`, `mandible`,
     /// `deep_free`, `upper_lip`, `lower_lip`.
     fn name_sets(&mut self) {
