@@ -351,6 +351,17 @@ impl std::error::Error for AnatomyError {}
 /// Reads one parameter.
 pub type AnatomyGetter = fn(&AnatomyParams) -> f64;
 
+/// Radius of the lower incisors' rounded incisal edge, half the crown's labio-lingual thickness
+/// near the edge (mm): a lower central incisor is about 6 mm thick at the cervix and tapers to
+/// 1–2 mm in its incisal third. The lips' lower-teeth surface and the mandible's incisal stop
+/// both use it.
+pub const LOWER_INCISAL_RADIUS_MM: f64 = 1.0;
+
+/// Labio-lingual thickness of the upper incisors' incisal edge (mm), capped at half the overjet
+/// so that the lower incisors' labial face stays behind it: where the upper incisors' lingual
+/// face, which guides a protruding jaw, begins ([`crate::jaw::Mandible`]'s incisal stop).
+pub const UPPER_INCISAL_EDGE_THICKNESS_MM: f64 = 1.0;
+
 /// Admissible range of each parameter: (name, getter, min, max). The FMU declares the same
 /// bounds as min/max of its variables.
 pub const ANATOMY_RANGES: &[(&str, AnatomyGetter, f64, f64)] = &[

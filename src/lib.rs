@@ -11,7 +11,7 @@
 //! - [`fem`]: the hex8 Q1/P0 element, sparse assembly, linear solves, time integration.
 //! - [`contact`]: deformable–rigid and deformable–deformable contact on `parry3d-f64`.
 //! - [`rigid`]: the interface through which rigid bodies (the mandible) couple to the face.
-//! - [`jaw`]: the mandible, its joint path, bite stop and line muscles.
+//! - [`jaw`]: the mandible, its joint path, occlusal stops and line muscles.
 //! - [`anatomy`], [`face`]: the procedural face–lip anatomy and its mesh, sets and fibres.
 //! - [`metrics`]: lip protrusion and the frontal lip opening.
 //! - [`scene`]: experiments as data; [`simulation`]: a scene built and stepped.

@@ -170,6 +170,8 @@ fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), Strin
     if args.iter().any(|a| a == "--damping-positive-part") {
         cfg.materials.damping_positive_part = true;
     }
+    let muscle = &mut cfg.materials.muscle;
+    muscle.sigma_max = parsed(args, "--sigma-max")?.unwrap_or(muscle.sigma_max);
     let tissue = &mut cfg.materials.tissue;
     tissue.bulk_modulus = parsed(args, "--bulk-modulus")?.unwrap_or(tissue.bulk_modulus);
     Ok(())

@@ -31,6 +31,13 @@ pub struct LipMetrics {
     /// Jaw opening (mm): how far the lower mid-incisor point has moved from occlusion (the change
     /// of the upper-to-lower mid-incisor vector; [`crate::jaw::Mandible::opening_mm`]).
     pub jaw_opening_mm: f64,
+    /// Forward travel of the lower mid-incisor point from occlusion (mm, + anterior; 0 with the
+    /// jaw at rest): with [`LipMetrics::jaw_incisor_height_mm`] the jaw's position in the
+    /// midsagittal plane, as an articulograph coil on the lower incisors reads it.
+    pub jaw_incisor_protrusion_mm: f64,
+    /// Vertical travel of the lower mid-incisor point from occlusion (mm, + up; negative as the
+    /// jaw opens).
+    pub jaw_incisor_height_mm: f64,
 }
 
 impl std::fmt::Display for LipMetrics {
@@ -482,7 +489,7 @@ impl LipMetricsCalculator {
         )
     }
 
-    /// Metrics at positions `x` (m). `jaw_opening_mm` is left 0; the caller sets it.
+    /// Metrics at positions `x` (m). The jaw's fields are left 0; the caller sets them.
     pub fn compute(&self, x: &[Vec3]) -> LipMetrics {
         let opening = if self.mirrored {
             frontal_opening_mirrored
@@ -503,6 +510,8 @@ impl LipMetricsCalculator {
             opening_area_mm2: o.area_mm2,
             closed: o.area_mm2 == 0.0,
             jaw_opening_mm: 0.0,
+            jaw_incisor_protrusion_mm: 0.0,
+            jaw_incisor_height_mm: 0.0,
         }
     }
 }

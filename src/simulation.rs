@@ -178,20 +178,24 @@ struct Built {
     jaw: Option<JawProbe>,
 }
 
-/// Reads the jaw opening from the body's coordinates through [`RigidBodyDofs::map_point`]: the
-/// distance the lower mid-incisor point has moved from its rest (occlusion) position (see
-/// [`crate::jaw::Mandible::opening_mm`]).
+/// Reads the lower mid-incisor point's travel from its rest (occlusion) position from the body's
+/// coordinates through [`RigidBodyDofs::map_point`]: the jaw opening (see
+/// [`crate::jaw::Mandible::opening_mm`]) and the travel's midsagittal components.
 struct JawProbe {
     lower_incisor_rest: Vec3,
 }
 
 impl JawProbe {
-    fn opening_mm(&self, body: &dyn RigidBodyDofs, q: &[f64]) -> f64 {
+    /// Sets the jaw's fields of `m`.
+    fn read(&self, body: &dyn RigidBodyDofs, q: &[f64], m: &mut LipMetrics) {
         let n = body.n_dofs();
         let mut jac = vec![Vec3::zeros(); n];
         let mut hess = vec![Vec3::zeros(); n * n];
         let lower = body.map_point(q, &self.lower_incisor_rest, &mut jac, &mut hess);
-        crate::jaw::mandible::signed_opening_mm(lower - self.lower_incisor_rest)
+        let travel = lower - self.lower_incisor_rest;
+        m.jaw_opening_mm = crate::jaw::mandible::signed_opening_mm(travel);
+        m.jaw_incisor_protrusion_mm = travel.z * 1e3;
+        m.jaw_incisor_height_mm = travel.y * 1e3;
     }
 }
 
@@ -403,20 +407,19 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
         // ramp's foot (e − transition, where it meets the lower row's radius) upwards: every
         // deep node may touch them, and at rest they carry the lower-lip nodes the deep
         // surface laid on the ramp. The lower incisors move with the mandible (frame nodes):
-        // a plate with a rounded incisal edge (`face.lower_teeth`), touched by the nodes
-        // below the opening. At rest the union of the two is the one profile of the
-        // jaw-at-rest scenes. (The full profile cut at the lower tip on the jaw frame put a
+        // a plate with a rounded incisal edge (`face.lower_teeth`). At rest the lower lip's
+        // points lie on it and the union of the two is the one profile of the jaw-at-rest
+        // scenes; the upper lip's points, in front of the upper incisors and so 4 mm or more
+        // clear of the plate at rest, meet it only when a protruding jaw carries the lower
+        // incisors past the upper ones (until session 21 the plate held the lower lip's points
+        // alone, and those incisors passed through the upper lip: the audit read 1.0 mm, the
+        // plate's half thickness, `tests/jaw_face_coupling.rs`). Experiment 3 is unchanged to
+        // round-off (1e-12 mm). (The full profile cut at the lower tip on the jaw frame put a
         // phantom copy of the upper incisors' face on the lower teeth: a node coming back
         // over the tip started up to 1.5 mm inside it, the penetration spikes of
         // experiment 3.)
         let [a, b] = face.jaw_frame_nodes;
         let frame = Some(([a, b], [rest[a], rest[b]]));
-        let (lo_n, lo_a): (Vec<SurfacePoint>, Vec<f64>) = slaves
-            .iter()
-            .zip(&areas)
-            .filter(|&(p, _)| p.position(rest).y < 0.0)
-            .map(|(&p, &ar)| (p, ar))
-            .unzip();
         let upper = TeethRange {
             y_min: edge - face.teeth.transition,
             y_max: f64::INFINITY,
@@ -436,8 +439,8 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
         out.push(
             TeethContact::on_points(
                 "lips-lower-teeth",
-                lo_n,
-                &lo_a,
+                slaves,
+                &areas,
                 face.lower_teeth,
                 all,
                 frame,
@@ -832,7 +835,7 @@ impl Simulation {
         let b = &self.built;
         let mut m = b.metrics.compute(b.model.positions());
         if let (Some(probe), Some(body)) = (&b.jaw, b.model.bodies().first()) {
-            m.jaw_opening_mm = probe.opening_mm(body.as_ref(), b.model.body_coordinates(0));
+            probe.read(body.as_ref(), b.model.body_coordinates(0), &mut m);
         }
         self.metrics_s
             .set(self.metrics_s.get() + t0.elapsed().as_secs_f64());

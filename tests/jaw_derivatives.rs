@@ -82,6 +82,47 @@ fn applied_force_derivatives_match_finite_differences() {
     );
 }
 
+/// The incisal stop on each face of the upper incisors' section, beyond its smooth onset and
+/// inside it. The states were found by scanning q for each face (a throwaway probe); the test
+/// checks the face, so a change of the geometry that moves them fails here rather than
+/// silently testing another branch.
+#[test]
+fn incisal_stop_derivatives_match_finite_differences() {
+    use lipjaw::jaw::IncisalFace::{Edge, Labial, Lingual};
+    let onset = JawParams::default().bite_onset_m;
+    // The molar stop off, so that its far larger forces do not swamp the check's tolerance.
+    // s > 0 keeps the fossa limit, whose onset starts at s = 0, out of the differences.
+    let b = jaw(JawParams {
+        bite_stop: false,
+        ..Default::default()
+    });
+    for (q, face, beyond) in [
+        ([1e-4, -7e-4], Lingual, true),
+        ([1e-4, -1e-4], Lingual, false),
+        ([4.95e-3, 5.5e-3], Edge, true),
+        ([4.95e-3, 6.05e-3], Edge, false),
+        ([3.3e-3, -0.0997], Labial, true),
+    ] {
+        let (d, f) = b.incisal_contact(&q);
+        assert_eq!(f, face, "face at {q:?}");
+        assert!(
+            d > 0.0 && (d > onset) == beyond,
+            "{face:?} at {q:?}: depth {d}"
+        );
+        check_forces(&b, q, [0.01, -0.2], &format!("incisal {face:?} at {q:?}"));
+    }
+    // At rest the lower incisors touch the lingual face: depth 0 (to round-off), no force.
+    let (d, f) = b.incisal_contact(&[0.0, 0.0]);
+    assert!(d.abs() < 1e-15 && f == Lingual, "rest: {d} on {f:?}");
+    let off = jaw(JawParams {
+        bite_stop: false,
+        incisal_stop: false,
+        ..Default::default()
+    });
+    let rest = |b: &Mandible| forces(b, &[0.0, 0.0], &[0.0, 0.0]);
+    assert_eq!(rest(&b), rest(&off));
+}
+
 #[test]
 fn map_point_derivatives_match_finite_differences() {
     let b = jaw(JawParams::default());

@@ -200,6 +200,7 @@ fn path_error(b: &Mandible, q: &[f64]) -> f64 {
 struct Run {
     opening_mm: Vec<f64>,
     max_penetration: f64,
+    max_incisal: f64,
     s_range: (f64, f64),
     max_path_err: f64,
     finite: bool,
@@ -214,6 +215,7 @@ fn run(b: &mut Mandible, start: RigidState, acts: &[(JawMuscle, Profile)], t_end
     let mut out = Run {
         opening_mm: vec![],
         max_penetration: 0.0,
+        max_incisal: f64::NEG_INFINITY,
         s_range: (f64::INFINITY, f64::NEG_INFINITY),
         max_path_err: 0.0,
         finite: true,
@@ -227,6 +229,7 @@ fn run(b: &mut Mandible, start: RigidState, acts: &[(JawMuscle, Profile)], t_end
         out.finite &= st.q.iter().chain(&st.qdot).all(|x| x.is_finite());
         out.opening_mm.push(b.opening_mm(&st.q));
         out.max_penetration = out.max_penetration.max(b.bite_penetration(&st.q));
+        out.max_incisal = out.max_incisal.max(b.incisal_penetration(&st.q));
         out.s_range.0 = out.s_range.0.min(st.q[DOF_S]);
         out.s_range.1 = out.s_range.1.max(st.q[DOF_S]);
         out.max_path_err = out.max_path_err.max(path_error(b, &st.q));
@@ -270,6 +273,79 @@ fn closing_jaw_stops_at_occlusion() {
     assert!(last.abs() < 0.3, "final opening {last} mm");
     assert!(r.final_state.qdot.iter().all(|v| v.abs() < 1e-3));
     assert!(r.max_path_err < 1e-6);
+    assert!(
+        r.max_incisal < 0.1e-3,
+        "incisal penetration {}",
+        r.max_incisal
+    );
+}
+
+/// (f) Occlusion has two stops: the molars and the incisors. From rest, with the elevators
+/// whose lines also pull forward (anterior temporalis, masseters, medial pterygoid) at 0.3 the
+/// jaw settles in occlusion on both; with the lateral pterygoids at 0.3 besides and those
+/// elevators at 0.1 it protrudes as it closes, and its lower incisors slide down the upper
+/// ones' lingual face, over their edge and past their labial face instead of through them, and
+/// ends 15.2 mm forward and 3.1 mm up, in front of them with the molars touching. Without the
+/// incisal stop the jaw pivots on the molar stop and the lower incisors enter the upper ones by
+/// 1.4 mm (elevators alone, settling 1.0 mm forward and 0.3 mm up) and 2.8 mm on the way
+/// forward.
+#[test]
+fn a_protruding_jaw_slides_over_the_upper_incisors_instead_of_through_them() {
+    let pterygoids = [
+        JawMuscle::InferiorLateralPterygoid,
+        JawMuscle::SuperiorLateralPterygoid,
+    ];
+    let scenario = |incisal_stop: bool, protrusion: f64, closing: f64| {
+        let mut b = Mandible::new(
+            &AnatomyParams::default(),
+            JawParams {
+                incisal_stop,
+                ..Default::default()
+            },
+        );
+        let start = RigidState::at_rest(&b);
+        let acts: Vec<_> = CLOSERS
+            .iter()
+            .filter(|&&m| m != JawMuscle::MiddleTemporalis && m != JawMuscle::PosteriorTemporalis)
+            .map(|&m| (m, Profile::constant(closing)))
+            .chain(
+                pterygoids
+                    .iter()
+                    .map(|&m| (m, Profile::constant(protrusion))),
+            )
+            .collect();
+        let r = run(&mut b, start, &acts, 0.5);
+        let travel = b.lower_incisor_point(&r.final_state.q) - b.lower_incisor_rest();
+        println!(
+            "incisal stop {incisal_stop}, pterygoids {protrusion}, closers {closing}: deepest incisal {:.4} mm, molar {:.4} mm, lower incisor {:.2} mm forward, {:.2} mm up, opening {:.2} mm",
+            r.max_incisal * 1e3,
+            r.max_penetration * 1e3,
+            travel.z * 1e3,
+            travel.y * 1e3,
+            r.opening_mm.last().unwrap()
+        );
+        assert!(r.finite && r.max_path_err < 1e-6);
+        (r, travel)
+    };
+    // Elevators alone: occlusion on both stops.
+    let (r, travel) = scenario(true, 0.0, 0.3);
+    assert!(r.max_incisal < 0.05e-3 && r.max_penetration < 0.05e-3);
+    assert!(travel.norm() < 0.05e-3, "settled {travel:?} from occlusion");
+    let (r, _) = scenario(false, 0.0, 0.3);
+    assert!(
+        r.max_incisal > 0.5e-3,
+        "without the stop: {}",
+        r.max_incisal
+    );
+    // Protruding while closing: over the upper incisors, not through them.
+    let (r, travel) = scenario(true, 0.3, 0.1);
+    assert!(r.max_incisal < 0.05e-3, "incisal {}", r.max_incisal);
+    assert!(
+        travel.z > 6e-3,
+        "ends {travel:?}: in front of the upper incisors"
+    );
+    let (r, _) = scenario(false, 0.3, 0.1);
+    assert!(r.max_incisal > 1e-3, "without the stop: {}", r.max_incisal);
 }
 
 /// (b, d) Openers at several levels, ramped like the paper (0 → a over 400 ms), held to 1 s.

@@ -255,3 +255,64 @@ fn experiment_3_reproduces_the_findings() {
         assert!(f.holds, "{}: {}", f.id, f.detail);
     }
 }
+
+/// A jaw that protrudes as it closes (the lateral pterygoids 0 → 0.3 and the elevators whose
+/// lines also pull forward 0 → 0.1 over 200 ms, held to 300 ms; coarse level): the incisal stop
+/// slides the lower incisors down the upper ones' lingual face and over their edge
+/// (`tests/jaw_dynamics.rs`), and they end in front of them, under the upper lip, which the
+/// lower-teeth contact holds off them. Measured (session 21): the lower incisors 15.2 mm forward
+/// and 3.1 mm up; the audit's deepest lip point into the teeth beyond rest 0.22 mm (as the jaw
+/// shoots forward 9 mm in 50 ms; 0.34 mm in all, level 0's rest chords), 42 halvings. With only
+/// the lower lip's points on the lower incisors (before session 21) the incisors passed through
+/// the upper lip: the audit read 1.0 mm beyond rest, the deepest the plate's gap can read (its
+/// half thickness).
+#[test]
+fn a_protruding_jaw_carries_its_incisors_past_the_upper_ones_and_under_the_upper_lip() {
+    let base = SimulationConfig {
+        level: MeshLevel::Coarse,
+        ..Default::default()
+    };
+    let ramp = |a: f64| Profile(vec![(0.0, 0.0), (0.2, a), (0.3, a)]);
+    let mut muscles: Vec<(JawMuscle, Profile)> = [
+        JawMuscle::InferiorLateralPterygoid,
+        JawMuscle::SuperiorLateralPterygoid,
+    ]
+    .iter()
+    .map(|&m| (m, ramp(0.3)))
+    .collect();
+    for m in [
+        JawMuscle::AnteriorTemporalis,
+        JawMuscle::SuperficialMasseter,
+        JawMuscle::DeepMasseter,
+        JawMuscle::MedialPterygoid,
+    ] {
+        muscles.push((m, ramp(0.1)));
+    }
+    let case = Case {
+        duration: 0.3,
+        ..jaw_case("protrude-and-close", 0.0, muscles)
+    };
+    let r = run_case(&base, &case, COMMUNICATION_STEP).unwrap();
+    let m = r.metrics;
+    eprintln!(
+        "protruding and closing: lower incisor {:.2} mm forward, {:.2} mm up; audit: teeth {:.3} mm ({:.3} beyond rest), lips {:.3} mm; contacts {:.3} mm; |J - 1| {:.4}; {} halvings",
+        m.jaw_incisor_protrusion_mm,
+        m.jaw_incisor_height_mm,
+        r.max_overlap.lip_teeth_mm,
+        r.max_overlap.lip_teeth_beyond_rest_mm,
+        r.max_overlap.lip_lip_mm,
+        r.max_penetration_mm,
+        r.max_volume_change,
+        r.substeps
+    );
+    // Past the upper incisors' labial face (the overjet, 5 mm) and above their edge: the
+    // incisors went over the upper ones, not through them (the stop's own depth is checked
+    // on the jaw alone).
+    assert!(m.jaw_incisor_protrusion_mm > 10.0 && m.jaw_incisor_height_mm > 0.0);
+    assert!(
+        r.max_overlap.lip_teeth_beyond_rest_mm < 0.3,
+        "lips {:.3} mm into the teeth beyond rest",
+        r.max_overlap.lip_teeth_beyond_rest_mm
+    );
+    assert!(r.max_volume_change < 0.05);
+}

@@ -228,6 +228,10 @@ pub enum Output {
     Closed,
     /// Jaw opening (mm).
     JawOpening,
+    /// Forward travel of the lower mid-incisor point (mm).
+    JawIncisorProtrusion,
+    /// Vertical travel of the lower mid-incisor point (mm).
+    JawIncisorHeight,
     /// Newton iterations of the last communication step.
     NewtonIterations,
     /// Rejected (halved) internal steps of the last communication step.
@@ -253,7 +257,7 @@ pub enum Output {
 
 impl Output {
     /// The metrics block (2000 + position), in value-reference order.
-    pub const METRICS: [Output; 7] = [
+    pub const METRICS: [Output; 9] = [
         Output::UpperProtrusion,
         Output::LowerProtrusion,
         Output::OpeningWidth,
@@ -261,6 +265,8 @@ impl Output {
         Output::OpeningArea,
         Output::Closed,
         Output::JawOpening,
+        Output::JawIncisorProtrusion,
+        Output::JawIncisorHeight,
     ];
     /// The diagnostics block (2100 + position), in value-reference order.
     pub const DIAGNOSTICS: [Output; 9] = [
@@ -305,6 +311,8 @@ impl Output {
             Output::OpeningArea => Value::Real(m.opening_area_mm2),
             Output::Closed => Value::Boolean(m.closed),
             Output::JawOpening => Value::Real(m.jaw_opening_mm),
+            Output::JawIncisorProtrusion => Value::Real(m.jaw_incisor_protrusion_mm),
+            Output::JawIncisorHeight => Value::Real(m.jaw_incisor_height_mm),
             Output::NewtonIterations => count(s.newton_iterations),
             Output::Substeps => count(s.substeps),
             Output::InternalSteps => count(s.internal_steps),
@@ -924,6 +932,24 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             None,
             "Jaw opening: travel of the lower mid-incisor point from occlusion (change of the upper-to-lower mid-incisor vector); above its occlusion height, its horizontal travel less its rise (negative for a straight rise)",
+        ),
+        Output::JawIncisorProtrusion => (
+            "jaw.incisorProtrusion",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            None,
+            "Forward travel of the lower mid-incisor point from occlusion (+ anterior; 0 with the jaw at rest)",
+        ),
+        Output::JawIncisorHeight => (
+            "jaw.incisorHeight",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            None,
+            "Vertical travel of the lower mid-incisor point from occlusion (+ up; negative as the jaw opens; 0 with the jaw at rest)",
         ),
         Output::NewtonIterations => (
             "diagnostics.newtonIterations",

@@ -53,6 +53,8 @@ const RELEASED: &[(&str, u32)] = &[
     ("lips.openingArea", 2004),
     ("lips.closed", 2005),
     ("jaw.opening", 2006),
+    ("jaw.incisorProtrusion", 2007),
+    ("jaw.incisorHeight", 2008),
     ("diagnostics.newtonIterations", 2100),
     ("diagnostics.substeps", 2101),
     ("diagnostics.internalSteps", 2102),

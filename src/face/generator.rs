@@ -23,7 +23,9 @@
 use super::fibres::fibre_directions;
 use super::quality::MeshReport;
 use crate::Vec3;
-use crate::anatomy::{AnatomyError, AnatomyParams, TEETH_TRANSITION_MM, transition_ramp};
+use crate::anatomy::{
+    AnatomyError, AnatomyParams, LOWER_INCISAL_RADIUS_MM, TEETH_TRANSITION_MM, transition_ramp,
+};
 use crate::config::MeshLevel;
 use crate::contact::TeethProfile;
 use crate::mesh::HexMesh;
@@ -154,11 +156,6 @@ pub struct FaceModel {
 /// edges lie within about 1° of a plane, and the anatomy is refused. The defaults stay above
 /// 0.2 at every level (`every_level_is_valid_and_reported`).
 pub const MIN_SCALED_JACOBIAN: f64 = 0.02;
-
-/// Radius of the lower incisors' rounded incisal edge, half the crown's labio-lingual thickness
-/// near the edge (mm): a lower central incisor is about 6 mm thick at the cervix and tapers to
-/// 1–2 mm in its incisal third.
-const LOWER_INCISAL_RADIUS_MM: f64 = 1.0;
 
 /// How far (mm) the deep surface's line below the upper incisal edge (the vestibule, see
 /// [`vestibule_slope`]) may cut into the teeth: the bound on penetration. It bounds

@@ -17,8 +17,10 @@
 //!   −m J_cᵀ Σ_bc (∂²c/∂q_b∂q_c) q̇_b q̇_c, which the trait's balance M q̈ = Q + Q_face has no
 //!   other slot for (M depends on s through the path slope and on θ through the lever arm);
 //! - light frame damping: −d_t ċ at the centre of mass and −d_r θ̇;
-//! - the bite stop: a one-sided smooth penalty on the upward penetration of the lower occlusal
-//!   stop point (first molar) above its occlusion height;
+//! - the occlusal stops, one-sided smooth penalties: the bite stop on the upward penetration of
+//!   the lower occlusal stop point (first molar) above its occlusion height, and the incisal
+//!   stop on the lower incisors' rounded edge inside the upper incisors' section (their lingual
+//!   face, which guides a protruding jaw down, and their incisal edge);
 //! - joint limits: one-sided penalties keeping s in [0, L] and, optionally, θ ≤ θ_max;
 //! - the nine bilateral line muscles (see [`crate::jaw::muscle`]).
 
@@ -28,7 +30,7 @@
 use super::muscle::{ATTACHMENTS, HillParams, LineMuscle, smooth_ramp};
 use super::path::EminencePath;
 use crate::Vec3;
-use crate::anatomy::AnatomyParams;
+use crate::anatomy::{AnatomyParams, LOWER_INCISAL_RADIUS_MM, UPPER_INCISAL_EDGE_THICKNESS_MM};
 use crate::rigid::RigidBodyDofs;
 use crate::scene::JawMuscle;
 use nalgebra::{Isometry3, Translation3, UnitQuaternion};
@@ -74,6 +76,11 @@ pub struct JawParams {
     pub bite_onset_m: f64,
     /// Lower occlusal stop point relative to the lower incisor tip (mm): the first molar cusp.
     pub bite_point_mm: [f64; 3],
+    /// Whether the incisal stop acts (same stiffness and onset as the bite stop): the lower
+    /// incisors' edge cannot enter the upper incisors. Without it a jaw that protrudes while it
+    /// closes pivots on the molar stop and carries its incisors through the upper ones (jaw alone,
+    /// lateral pterygoids 0.3 and closers 0.1: 15 mm forward, 3 mm up; `tests/jaw_dynamics.rs`).
+    pub incisal_stop: bool,
     /// Whether the joint limits on s act.
     pub path_limits: bool,
     /// Stiffness of the s limits (N/m).
@@ -112,6 +119,7 @@ impl Default for JawParams {
             bite_stiffness_n_per_m: 2.0e7,
             bite_onset_m: 2.0e-5,
             bite_point_mm: [0.0, -3.0, -35.0],
+            incisal_stop: true,
             path_limits: true,
             path_limit_stiffness_n_per_m: 1.0e7,
             path_limit_onset_m: 1.0e-4,
@@ -144,8 +152,94 @@ pub struct Mandible {
     upper_incisor: Vec3,
     lower_incisor_rest: Vec3,
     bite_point_rest: Vec3,
+    incisal: IncisalStop,
     muscles: Vec<LineMuscle>,
     activation: [f64; 9],
+}
+
+/// The incisal stop's geometry in the sagittal plane (world, m).
+///
+/// The lower incisors' edge is the circle of radius r = [`LOWER_INCISAL_RADIUS_MM`] that rounds
+/// the lips' lower-teeth plate (`contact::TeethProfile::lower_incisors`): centre c₀ = (e + overbite
+/// − r, −overjet − r) at rest, moving with the mandible. The upper incisors' section is the
+/// region above their incisal edge (y ≥ e), behind their labial face (z ≤ 0, the lips' upper
+/// teeth surface at the edge) and in front of their lingual face, the line from the edge's
+/// lingual corner P = (e, −w), w = [`UPPER_INCISAL_EDGE_THICKNESS_MM`] (at most half the
+/// overjet), tangent to the rest circle: in occlusion the lower incisors touch the upper ones'
+/// lingual faces (a normal occlusion's incisal contact), so a protruding jaw slides down that
+/// face at once. The circle's centre enters the section inflated by r (its corners left
+/// sharp), whose depth is the least of d_L = n·(c − c₀) (n the lingual face's unit normal into
+/// the tooth), d_E = c_y − (e − r) and d_F = r − c_z: below the edge the lower incisors pass
+/// forward freely (an open jaw), against it they slide edge to edge, and in front of the labial
+/// face they are clear (a protrusion past edge to edge).
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct IncisalStop {
+    /// Rest centre c₀ of the lower incisors' rounded edge.
+    centre_rest: Vec3,
+    /// Unit normal n of the upper incisors' lingual face, into the tooth (forward and up).
+    lingual_normal: Vec3,
+    /// Height e − r of the upper incisal edge, inflated by the lower edge's radius.
+    edge_height: f64,
+    /// Position r of the upper labial face (z = 0), inflated by the lower edge's radius.
+    labial_limit: f64,
+}
+
+/// The face of the upper incisors' section nearest the lower incisors' edge ([`IncisalStop`]).
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum IncisalFace {
+    /// The lingual face, which guides a protruding jaw down.
+    Lingual,
+    /// The incisal edge (edge to edge).
+    Edge,
+    /// The labial face (the lower incisors in front, coming back).
+    Labial,
+}
+
+impl IncisalStop {
+    fn new(anatomy: &AnatomyParams) -> Self {
+        let mm = 1e-3;
+        let e = anatomy.upper_incisor_edge_mm * mm;
+        let r = LOWER_INCISAL_RADIUS_MM * mm;
+        let w = UPPER_INCISAL_EDGE_THICKNESS_MM.min(0.5 * anatomy.overjet_mm) * mm;
+        let centre_rest = Vec3::new(
+            0.0,
+            e + anatomy.overbite_mm * mm - r,
+            -anatomy.overjet_mm * mm - r,
+        );
+        // Tangents from P to the circle: n·(c₀ − P) = −r with |n| = 1 (the circle behind the
+        // face). |c₀ − P| > r because the horizontal offset is overjet + r − w ≥ overjet/2 + r.
+        let v = centre_rest - Vec3::new(0.0, e, -w);
+        let dist = v.norm();
+        let vh = v / dist;
+        let vp = Vec3::new(0.0, -vh.z, vh.y);
+        let (cos, sin) = (-r / dist, (1.0 - (r / dist).powi(2)).sqrt());
+        let n1 = vh * cos + vp * sin;
+        let n2 = vh * cos - vp * sin;
+        // The face's normal into the tooth points forward (the upper incisors are in front).
+        let lingual_normal = if n1.z >= n2.z { n1 } else { n2 };
+        Self {
+            centre_rest,
+            lingual_normal,
+            edge_height: e - r,
+            labial_limit: r,
+        }
+    }
+
+    /// Depth (m) of the lower edge's centre at `c` inside the inflated section, the unit
+    /// direction of its gradient (the lingual normal, +y or −z) and the face it is measured
+    /// from; negative outside.
+    fn depth(&self, c: &Vec3) -> (f64, Vec3, IncisalFace) {
+        let dl = self.lingual_normal.dot(&(c - self.centre_rest));
+        let de = c.y - self.edge_height;
+        let df = self.labial_limit - c.z;
+        if dl <= de && dl <= df {
+            (dl, self.lingual_normal, IncisalFace::Lingual)
+        } else if de <= df {
+            (de, Vec3::y(), IncisalFace::Edge)
+        } else {
+            (df, -Vec3::z(), IncisalFace::Labial)
+        }
+    }
 }
 
 #[inline]
@@ -219,6 +313,7 @@ impl Mandible {
             upper_incisor,
             lower_incisor_rest,
             bite_point_rest,
+            incisal: IncisalStop::new(anatomy),
             muscles,
             activation: [0.0; 9],
         }
@@ -301,6 +396,20 @@ impl Mandible {
     /// means the teeth are pressed into each other.
     pub fn bite_penetration(&self, q: &[f64]) -> f64 {
         self.kin(q, &self.bite_point_rest).x.y - self.bite_point_rest.y
+    }
+    /// Depth (m) of the lower incisors' rounded edge inside the upper incisors' section (the
+    /// incisal stop's penetration, [`IncisalStop`]); negative when clear of them, 0 at rest
+    /// (the edge touches the lingual face in occlusion).
+    pub fn incisal_penetration(&self, q: &[f64]) -> f64 {
+        self.incisal_contact(q).0
+    }
+    /// The incisal stop's depth (m, as [`Mandible::incisal_penetration`]) and the face of the
+    /// upper incisors it is measured from.
+    pub fn incisal_contact(&self, q: &[f64]) -> (f64, IncisalFace) {
+        let (d, _, face) = self
+            .incisal
+            .depth(&self.kin(q, &self.incisal.centre_rest).x);
+        (d, face)
     }
     /// The rigid motion at q as an isometry taking rest positions to world positions
     /// (x = R X + t with t = C(s) − R C₀), e.g. to move a lower-teeth contact mesh.
@@ -430,6 +539,24 @@ impl RigidBodyDofs for Mandible {
                     f[a] -= k * r * b.j[a].y;
                     for e in 0..2 {
                         kq[a][e] -= k * (drr * b.j[a].y * b.j[e].y + r * b.h[a][e].y);
+                    }
+                }
+            }
+        }
+
+        // Incisal stop: V = k ∫ r(d), d the depth of the lower incisal edge's centre in the
+        // inflated upper section; ∂d/∂q = m·J, ∂²d/∂q² = m·H with m the active face's normal.
+        if pr.incisal_stop {
+            let c = self.kin(q, &self.incisal.centre_rest);
+            let (d, m, _) = self.incisal.depth(&c.x);
+            let (r, drr) = smooth_ramp(d, pr.bite_onset_m);
+            if drr > 0.0 {
+                let k = pr.bite_stiffness_n_per_m;
+                let g = [m.dot(&c.j[0]), m.dot(&c.j[1])];
+                for a in 0..2 {
+                    f[a] -= k * r * g[a];
+                    for e in 0..2 {
+                        kq[a][e] -= k * (drr * g[a] * g[e] + r * m.dot(&c.h[a][e]));
                     }
                 }
             }

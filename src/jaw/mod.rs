@@ -1,4 +1,5 @@
-//! The mandible: a sagittal-plane rigid body on the TMJ path with a bite stop and line muscles.
+//! The mandible: a sagittal-plane rigid body on the TMJ path with occlusal stops (molars and
+//! incisors) and line muscles.
 //!
 //! - [`path`]: the articular-eminence path of the condyle (a cubic; exact by construction).
 //! - [`mandible`]: the rigid body, q = (s, θ), implementing [`crate::rigid::RigidBodyDofs`].
@@ -11,6 +12,6 @@ pub mod muscle;
 pub mod path;
 
 pub use integrator::{BackwardEuler, IntegratorError, RigidState};
-pub use mandible::{DOF_S, DOF_THETA, JawParams, Mandible};
+pub use mandible::{DOF_S, DOF_THETA, IncisalFace, JawParams, Mandible};
 pub use muscle::{ATTACHMENTS, Attachment, HillParams, LineMuscle};
 pub use path::EminencePath;
