@@ -11,6 +11,7 @@ use std::process::ExitCode;
 const USAGE: &str = "usage:
   lipjaw reproduce --experiment 1|2|3 [--level 0..3] [--case NAME] [--json]
                    [--full-newton|--linearly-implicit] [--step-ms X] [--tolerance X] [--bulk-modulus PA]
+                   [--sigma-max PA]
                    [--force-length] [--passive-unscaled] [--damping-positive-part]
                    [--half-model|--full-model]
                    [--comm-ms X] [--max-penetration-mm X] [--max-penetration-increase-mm X]
@@ -83,6 +84,8 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
         }
         _ => {
             o["jaw_opening"] = r.metrics.jaw_opening_mm.into();
+            o["incisor_protrusion"] = r.metrics.jaw_incisor_protrusion_mm.into();
+            o["incisor_height"] = r.metrics.jaw_incisor_height_mm.into();
         }
     }
     for (k, m) in METRICS.iter().enumerate() {
@@ -119,7 +122,7 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
 /// `--max-penetration-mm X`, `--max-penetration-increase-mm X`, `--max-volume-change X`,
 /// `--max-step-error-mm X`, `--reuse-iterations N`, `--reuse-tolerance X`,
 /// `--contact-iterations N`, `--contact-augmentations N`, `--volume-augmentations N`, `--volume-tolerance X`, `--max-substep-depth N`,
-/// `--anatomy name=value`, `--bulk-modulus X`, `--force-length`, `--passive-unscaled`,
+/// `--anatomy name=value`, `--bulk-modulus X`, `--sigma-max X`, `--force-length`, `--passive-unscaled`,
 /// `--damping-positive-part`, `--half-model` (the symmetry-plane half model), `--full-model`.
 fn solver_flags(args: &[String], cfg: &mut SimulationConfig) -> Result<(), String> {
     use lipjaw::config::IntegrationMode;
@@ -331,7 +334,7 @@ fn calibrate_jaw(args: &[String]) -> Result<(), String> {
     };
     let rest = opening(0.0)?;
     println!(
-        "opener activation 0: jaw opening {rest:.2} mm (gravity against the face and bite stop)"
+        "opener activation 0: jaw opening {rest:.2} mm (gravity against the face and occlusal stops)"
     );
     for target in [10.0, 16.0, 21.0] {
         let (mut lo, mut hi) = (0.0f64, 1.0f64);

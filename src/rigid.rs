@@ -71,7 +71,7 @@ pub fn mass_derivative_product(body: &dyn RigidBodyDofs, q: &[f64], v: &[f64], o
 ///
 /// The half model (a symmetry plane at x = 0) keeps the x ≥ 0 half of the face, which carries
 /// half the face's generalised forces and tangent on a sagittal body; with `scale` = ½ the body's
-/// mass matrix, gravity, muscle pair forces, joint and bite stops, frame damping and quadratic
+/// mass matrix, gravity, muscle pair forces, joint and occlusal stops, frame damping and quadratic
 /// velocity forces are all halved with it, so the half system's equations are exactly half the
 /// symmetric full system's (×½ is exact in floating point).
 pub struct ScaledBody {

@@ -409,8 +409,8 @@ pub fn teeth_contacts(face: &FaceModel, dynamic_jaw: bool, cp: ContactParams) ->
         // surface laid on the ramp. The lower incisors move with the mandible (frame nodes):
         // a plate with a rounded incisal edge (`face.lower_teeth`). At rest the lower lip's
         // points lie on it and the union of the two is the one profile of the jaw-at-rest
-        // scenes; the upper lip's points, in front of the upper incisors and so 4 mm or more
-        // clear of the plate at rest, meet it only when a protruding jaw carries the lower
+        // scenes; the upper lip's points, in front of the upper incisors and so clear of the
+        // plate at rest (by about the overjet; 4 mm for the reference subject), meet it only when a protruding jaw carries the lower
         // incisors past the upper ones (until session 21 the plate held the lower lip's points
         // alone, and those incisors passed through the upper lip: the audit read 1.0 mm, the
         // plate's half thickness, `tests/jaw_face_coupling.rs`). Experiment 3 is unchanged to

@@ -82,45 +82,75 @@ fn applied_force_derivatives_match_finite_differences() {
     );
 }
 
-/// The incisal stop on each face of the upper incisors' section, beyond its smooth onset and
-/// inside it. The states were found by scanning q for each face (a throwaway probe); the test
-/// checks the face, so a change of the geometry that moves them fails here rather than
-/// silently testing another branch.
+/// The incisal stop on each face and corner of the upper incisors' section, beyond its smooth
+/// onset and inside it: the stiffness against finite differences of the force, and the force
+/// against the energy's gradient, −k r(δ) ∂δ/∂q with ∂δ/∂q by central differences of the depth
+/// (a sign error in a face's normal passes the first check, not the second). The states were
+/// found by scanning q for each feature (a throwaway probe); the test checks the feature, so a
+/// change of the geometry that moves them fails here rather than silently testing another
+/// branch.
 #[test]
 fn incisal_stop_derivatives_match_finite_differences() {
-    use lipjaw::jaw::IncisalFace::{Edge, Labial, Lingual};
-    let onset = JawParams::default().bite_onset_m;
-    // The molar stop off, so that its far larger forces do not swamp the check's tolerance.
+    use lipjaw::jaw::IncisalFace::{Edge, Labial, LabialCorner, Lingual, LingualCorner};
+    let p = JawParams::default();
+    let onset = p.bite_onset_m;
+    // The molar stop off, so that its far larger forces do not swamp the check's tolerance;
     // s > 0 keeps the fossa limit, whose onset starts at s = 0, out of the differences.
     let b = jaw(JawParams {
         bite_stop: false,
         ..Default::default()
     });
-    for (q, face, beyond) in [
-        ([1e-4, -7e-4], Lingual, true),
-        ([1e-4, -1e-4], Lingual, false),
-        ([4.95e-3, 5.5e-3], Edge, true),
-        ([4.95e-3, 6.05e-3], Edge, false),
-        ([3.3e-3, -0.0997], Labial, true),
-    ] {
-        let (d, f) = b.incisal_contact(&q);
-        assert_eq!(f, face, "face at {q:?}");
-        assert!(
-            d > 0.0 && (d > onset) == beyond,
-            "{face:?} at {q:?}: depth {d}"
-        );
-        check_forces(&b, q, [0.01, -0.2], &format!("incisal {face:?} at {q:?}"));
-    }
-    // At rest the lower incisors touch the lingual face: depth 0 (to round-off), no force.
-    let (d, f) = b.incisal_contact(&[0.0, 0.0]);
-    assert!(d.abs() < 1e-15 && f == Lingual, "rest: {d} on {f:?}");
     let off = jaw(JawParams {
         bite_stop: false,
         incisal_stop: false,
         ..Default::default()
     });
-    let rest = |b: &Mandible| forces(b, &[0.0, 0.0], &[0.0, 0.0]);
-    assert_eq!(rest(&b), rest(&off));
+    for (q, face, beyond) in [
+        ([3.5e-4, -9e-4], Lingual, true),
+        ([3.5e-4, 0.0], Lingual, false),
+        ([4.9e-3, 4.9e-3], LingualCorner, true),
+        ([5.25e-3, 3.7e-3], Edge, true),
+        ([5.6e-3, 2.9e-3], Edge, false),
+        ([6.3e-3, -2.3e-3], LabialCorner, true),
+        ([6.3e-3, -1.0e-3], LabialCorner, false),
+        ([3.5e-3, -0.0941], Labial, true),
+        ([3.5e-3, -0.0951], Labial, false),
+    ] {
+        let (d, f) = b.incisal_contact(&q);
+        assert_eq!(f, face, "feature at {q:?}");
+        assert!(
+            d > 0.0 && (d > onset) == beyond,
+            "{face:?} at {q:?}: depth {d}"
+        );
+        check_forces(&b, q, [0.01, -0.2], &format!("incisal {face:?} at {q:?}"));
+        // The stop's force is −k r(δ) ∇δ (r the smooth ramp of the onset).
+        let r = if d < onset {
+            d * d / (2.0 * onset)
+        } else {
+            d - 0.5 * onset
+        };
+        let (fon, _, _) = forces(&b, &q, &[0.0, 0.0]);
+        let (foff, _, _) = forces(&off, &q, &[0.0, 0.0]);
+        for a in 0..2 {
+            let eps = 1e-8;
+            let (mut qp, mut qm) = (q, q);
+            qp[a] += eps;
+            qm[a] -= eps;
+            let grad = (b.incisal_penetration(&qp) - b.incisal_penetration(&qm)) / (2.0 * eps);
+            let want = -p.bite_stiffness_n_per_m * r * grad;
+            let got = fon[a] - foff[a];
+            assert!(
+                (got - want).abs() <= 1e-6 * want.abs().max(1e-3),
+                "{face:?} at {q:?}: Q{a} {got}, −k r ∂δ/∂q {want}"
+            );
+        }
+    }
+    // At rest the lower incisors touch the lingual face: depth 0 (to round-off), no force.
+    let (d, f) = b.incisal_contact(&[0.0, 0.0]);
+    assert!(d.abs() < 1e-15 && f == Lingual, "rest: {d} on {f:?}");
+    let rest = |b: &Mandible| forces(b, &[0.0, 0.0], &[0.0, 0.0]).0;
+    let (a, z) = (rest(&b), rest(&off));
+    assert!((a[0] - z[0]).abs() < 1e-12 && (a[1] - z[1]).abs() < 1e-12);
 }
 
 #[test]

@@ -42,6 +42,7 @@ fn mean_period(t: &[f64], x: &[f64], mean: f64) -> (f64, usize) {
 fn free_swing_params() -> JawParams {
     JawParams {
         bite_stop: false,
+        incisal_stop: false,
         max_rotation_rad: None,
         muscles: false,
         ..Default::default()
@@ -242,7 +243,7 @@ fn default_jaw() -> Mandible {
     Mandible::new(&AnatomyParams::default(), JawParams::default())
 }
 
-/// (c) Released open with the closers on, the jaw closes onto the bite stop and stays there.
+/// (c) Released open with the closers on, the jaw closes onto the occlusal stops and stays there.
 #[test]
 fn closing_jaw_stops_at_occlusion() {
     let mut b = default_jaw();
@@ -315,7 +316,8 @@ fn a_protruding_jaw_slides_over_the_upper_incisors_instead_of_through_them() {
             )
             .collect();
         let r = run(&mut b, start, &acts, 0.5);
-        let travel = b.lower_incisor_point(&r.final_state.q) - b.lower_incisor_rest();
+        let q = r.final_state.q.clone();
+        let travel = b.lower_incisor_point(&q) - b.lower_incisor_rest();
         println!(
             "incisal stop {incisal_stop}, pterygoids {protrusion}, closers {closing}: deepest incisal {:.4} mm, molar {:.4} mm, lower incisor {:.2} mm forward, {:.2} mm up, opening {:.2} mm",
             r.max_incisal * 1e3,
@@ -325,26 +327,33 @@ fn a_protruding_jaw_slides_over_the_upper_incisors_instead_of_through_them() {
             r.opening_mm.last().unwrap()
         );
         assert!(r.finite && r.max_path_err < 1e-6);
-        (r, travel)
+        (r, travel, b.incisal_penetration(&q), b.bite_penetration(&q))
     };
     // Elevators alone: occlusion on both stops.
-    let (r, travel) = scenario(true, 0.0, 0.3);
+    let (r, travel, incisal, molar) = scenario(true, 0.0, 0.3);
     assert!(r.max_incisal < 0.05e-3 && r.max_penetration < 0.05e-3);
+    assert!(
+        incisal > 0.0 && molar > 0.0,
+        "on both stops: {incisal}, {molar}"
+    );
     assert!(travel.norm() < 0.05e-3, "settled {travel:?} from occlusion");
-    let (r, _) = scenario(false, 0.0, 0.3);
+    let (r, ..) = scenario(false, 0.0, 0.3);
     assert!(
         r.max_incisal > 0.5e-3,
         "without the stop: {}",
         r.max_incisal
     );
     // Protruding while closing: over the upper incisors, not through them.
-    let (r, travel) = scenario(true, 0.3, 0.1);
+    let (r, travel, incisal, molar) = scenario(true, 0.3, 0.1);
     assert!(r.max_incisal < 0.05e-3, "incisal {}", r.max_incisal);
+    // Clear of the upper incisors, in front of them (the overjet 5 mm plus the 2 mm lower edge)
+    // and above its rest height, on the molars.
     assert!(
-        travel.z > 6e-3,
-        "ends {travel:?}: in front of the upper incisors"
+        incisal < 0.0 && travel.z > 7e-3 && travel.y > 0.0,
+        "ends {travel:?}, {incisal}"
     );
-    let (r, _) = scenario(false, 0.3, 0.1);
+    assert!(molar > 0.0, "on the molars: {molar}");
+    let (r, ..) = scenario(false, 0.3, 0.1);
     assert!(r.max_incisal > 1e-3, "without the stop: {}", r.max_incisal);
 }
 

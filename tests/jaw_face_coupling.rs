@@ -261,8 +261,9 @@ fn experiment_3_reproduces_the_findings() {
 /// slides the lower incisors down the upper ones' lingual face and over their edge
 /// (`tests/jaw_dynamics.rs`), and they end in front of them, under the upper lip, which the
 /// lower-teeth contact holds off them. Measured (session 21): the lower incisors 15.2 mm forward
-/// and 3.1 mm up; the audit's deepest lip point into the teeth beyond rest 0.22 mm (as the jaw
-/// shoots forward 9 mm in 50 ms; 0.34 mm in all, level 0's rest chords), 42 halvings. With only
+/// and 3.1 mm up; the audit's deepest lip point into the teeth beyond rest 0.085 mm (as the jaw
+/// shoots forward 9 mm in 50 ms; 0.34 mm in all, level 0's rest chords), 35 halvings (0.22 mm
+/// and 42 with the stop's corners sharp, an intermediate version). With only
 /// the lower lip's points on the lower incisors (before session 21) the incisors passed through
 /// the upper lip: the audit read 1.0 mm beyond rest, the deepest the plate's gap can read (its
 /// half thickness).

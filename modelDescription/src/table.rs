@@ -940,7 +940,7 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             Some("mm"),
             None,
-            "Forward travel of the lower mid-incisor point from occlusion (+ anterior; 0 with the jaw at rest)",
+            "Forward travel p of the lower mid-incisor point from occlusion (+ anterior; 0 with the jaw at rest); with jaw.incisorHeight h, jaw.opening = sqrt(p^2 + h^2) for h <= 0 and |p| - h above",
         ),
         Output::JawIncisorHeight => (
             "jaw.incisorHeight",
@@ -949,7 +949,7 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             Some("mm"),
             None,
-            "Vertical travel of the lower mid-incisor point from occlusion (+ up; negative as the jaw opens; 0 with the jaw at rest)",
+            "Vertical travel h of the lower mid-incisor point from occlusion (+ up; negative as the jaw opens; 0 with the jaw at rest)",
         ),
         Output::NewtonIterations => (
             "diagnostics.newtonIterations",

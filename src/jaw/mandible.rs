@@ -68,7 +68,7 @@ pub struct JawParams {
     pub frame_damping_per_s: f64,
     /// Rotational frame damping rate α_r (1/s): d_r = I α_r on θ̇.
     pub rotary_damping_per_s: f64,
-    /// Whether the bite stop acts.
+    /// Whether the bite stop (at the molars) acts.
     pub bite_stop: bool,
     /// Bite-stop penalty stiffness (N/m), of the order of the periodontal ligament's.
     pub bite_stiffness_n_per_m: f64,
@@ -161,38 +161,59 @@ pub struct Mandible {
 ///
 /// The lower incisors' edge is the circle of radius r = [`LOWER_INCISAL_RADIUS_MM`] that rounds
 /// the lips' lower-teeth plate (`contact::TeethProfile::lower_incisors`): centre c₀ = (e + overbite
-/// − r, −overjet − r) at rest, moving with the mandible. The upper incisors' section is the
+/// − r, −overjet − r) at rest, moving with the mandible. The upper incisors' section S is the
 /// region above their incisal edge (y ≥ e), behind their labial face (z ≤ 0, the lips' upper
-/// teeth surface at the edge) and in front of their lingual face, the line from the edge's
-/// lingual corner P = (e, −w), w = [`UPPER_INCISAL_EDGE_THICKNESS_MM`] (at most half the
-/// overjet), tangent to the rest circle: in occlusion the lower incisors touch the upper ones'
-/// lingual faces (a normal occlusion's incisal contact), so a protruding jaw slides down that
-/// face at once. The circle's centre enters the section inflated by r (its corners left
-/// sharp), whose depth is the least of d_L = n·(c − c₀) (n the lingual face's unit normal into
-/// the tooth), d_E = c_y − (e − r) and d_F = r − c_z: below the edge the lower incisors pass
-/// forward freely (an open jaw), against it they slide edge to edge, and in front of the labial
-/// face they are clear (a protrusion past edge to edge).
+/// teeth surface at the edge; the labial face's recession above the edge is left out, so a
+/// lower incisor coming back over it meets the vertical face) and in front of their lingual face,
+/// the line from the edge's lingual corner P = (e, −w), w = [`UPPER_INCISAL_EDGE_THICKNESS_MM`]
+/// (at most half the overjet), tangent to the rest circle: in occlusion the lower incisors touch
+/// the upper ones' lingual faces (a normal occlusion's incisal contact), so a protruding jaw
+/// slides down that face at once. The stop's depth is δ = r − dist(c, S) for a centre c outside S
+/// (the circle's overlap with the section, with rounded corners: C¹, its normal turning smoothly
+/// round P and the labial corner F = (e, 0)) and r plus the depth inside S otherwise. Below the
+/// edge the lower incisors pass forward freely (an open jaw), against it they slide edge to edge,
+/// and in front of the labial face they are clear (a protrusion past edge to edge).
 #[derive(Debug, Clone, Copy, PartialEq)]
 struct IncisalStop {
     /// Rest centre c₀ of the lower incisors' rounded edge.
     centre_rest: Vec3,
+    /// Radius r of the lower incisors' rounded edge.
+    radius: f64,
+    /// The upper incisal edge's lingual corner P.
+    lingual_corner: Vec3,
+    /// The upper incisal edge's labial corner F (on the labial face z = 0).
+    labial_corner: Vec3,
     /// Unit normal n of the upper incisors' lingual face, into the tooth (forward and up).
     lingual_normal: Vec3,
-    /// Height e − r of the upper incisal edge, inflated by the lower edge's radius.
-    edge_height: f64,
-    /// Position r of the upper labial face (z = 0), inflated by the lower edge's radius.
-    labial_limit: f64,
 }
 
-/// The face of the upper incisors' section nearest the lower incisors' edge ([`IncisalStop`]).
+/// The feature of the upper incisors' section nearest the lower incisors' edge
+/// ([`IncisalStop`]).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IncisalFace {
     /// The lingual face, which guides a protruding jaw down.
     Lingual,
+    /// The incisal edge's lingual corner, between the lingual face and the edge.
+    LingualCorner,
     /// The incisal edge (edge to edge).
     Edge,
+    /// The incisal edge's labial corner, between the edge and the labial face.
+    LabialCorner,
     /// The labial face (the lower incisors in front, coming back).
     Labial,
+}
+
+/// The incisal stop's depth at one position of the lower edge's centre.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct IncisalDepth {
+    /// δ (m): positive when the circle overlaps the section.
+    depth: f64,
+    /// ∇δ with respect to the centre: the unit vector towards the nearest point of the section
+    /// (outside it) or the nearest face's normal into it (inside).
+    normal: Vec3,
+    /// 1/dist when the nearest point is a corner (∇²δ = −(I − m mᵀ)/dist there), else 0.
+    curvature: f64,
+    face: IncisalFace,
 }
 
 impl IncisalStop {
@@ -206,38 +227,94 @@ impl IncisalStop {
             e + anatomy.overbite_mm * mm - r,
             -anatomy.overjet_mm * mm - r,
         );
-        // Tangents from P to the circle: n·(c₀ − P) = −r with |n| = 1 (the circle behind the
-        // face). |c₀ − P| > r because the horizontal offset is overjet + r − w ≥ overjet/2 + r.
-        let v = centre_rest - Vec3::new(0.0, e, -w);
+        let lingual_corner = Vec3::new(0.0, e, -w);
+        // The tangent from P to the circle with the circle behind it: n·(c₀ − P) = −r, |n| = 1,
+        // n = cos φ v̂ + sin φ v̂⊥ with cos φ = −r/|v| (v = c₀ − P, v̂⊥ v̂ turned by +90° in the
+        // (y, z) plane). |v| > r because the horizontal offset is overjet + r − w ≥ overjet/2 + r.
+        // The +sin root is the one whose tangent point lies behind P and not below the edge for
+        // every admissible overbite (0–6 mm) and overjet (1–9 mm): its normal points forward and
+        // up, flattening towards +y as the overbite goes to 0 (`incisal_stop_geometry…` below).
+        let v = centre_rest - lingual_corner;
         let dist = v.norm();
         let vh = v / dist;
         let vp = Vec3::new(0.0, -vh.z, vh.y);
-        let (cos, sin) = (-r / dist, (1.0 - (r / dist).powi(2)).sqrt());
-        let n1 = vh * cos + vp * sin;
-        let n2 = vh * cos - vp * sin;
-        // The face's normal into the tooth points forward (the upper incisors are in front).
-        let lingual_normal = if n1.z >= n2.z { n1 } else { n2 };
+        let cos = -r / dist;
+        let lingual_normal = vh * cos + vp * (1.0 - cos * cos).sqrt();
         Self {
             centre_rest,
+            radius: r,
+            lingual_corner,
+            labial_corner: Vec3::new(0.0, e, 0.0),
             lingual_normal,
-            edge_height: e - r,
-            labial_limit: r,
         }
     }
 
-    /// Depth (m) of the lower edge's centre at `c` inside the inflated section, the unit
-    /// direction of its gradient (the lingual normal, +y or −z) and the face it is measured
-    /// from; negative outside.
-    fn depth(&self, c: &Vec3) -> (f64, Vec3, IncisalFace) {
-        let dl = self.lingual_normal.dot(&(c - self.centre_rest));
-        let de = c.y - self.edge_height;
-        let df = self.labial_limit - c.z;
-        if dl <= de && dl <= df {
-            (dl, self.lingual_normal, IncisalFace::Lingual)
-        } else if de <= df {
-            (de, Vec3::y(), IncisalFace::Edge)
-        } else {
-            (df, -Vec3::z(), IncisalFace::Labial)
+    /// The lingual face's direction away from P (up and back).
+    fn lingual_tangent(&self) -> Vec3 {
+        Vec3::new(0.0, self.lingual_normal.z, -self.lingual_normal.y)
+    }
+
+    /// The stop's depth for the lower edge's centre at `c` (see [`IncisalStop`]).
+    fn depth(&self, c: &Vec3) -> IncisalDepth {
+        let (p, f, n) = (self.lingual_corner, self.labial_corner, self.lingual_normal);
+        let r = self.radius;
+        let inside = [
+            (n.dot(&(c - p)), n, IncisalFace::Lingual),
+            (c.y - p.y, Vec3::y(), IncisalFace::Edge),
+            (-c.z, -Vec3::z(), IncisalFace::Labial),
+        ];
+        if inside.iter().all(|x| x.0 >= 0.0) {
+            let &(d, normal, face) = inside
+                .iter()
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .expect("three faces");
+            return IncisalDepth {
+                depth: r + d,
+                normal,
+                curvature: 0.0,
+                face,
+            };
+        }
+        // Outside: the nearest point of the lingual ray from P, the edge P–F and the labial ray
+        // from F (a clamped parameter is a corner).
+        let t = self.lingual_tangent();
+        let tl = t.dot(&(c - p));
+        let te = c.z - p.z;
+        let tf = c.y - f.y;
+        let w = f.z - p.z;
+        let candidates = [
+            if tl > 0.0 {
+                (p + t * tl, IncisalFace::Lingual)
+            } else {
+                (p, IncisalFace::LingualCorner)
+            },
+            if te <= 0.0 {
+                (p, IncisalFace::LingualCorner)
+            } else if te >= w {
+                (f, IncisalFace::LabialCorner)
+            } else {
+                (Vec3::new(0.0, p.y, c.z), IncisalFace::Edge)
+            },
+            if tf > 0.0 {
+                (Vec3::new(0.0, c.y, f.z), IncisalFace::Labial)
+            } else {
+                (f, IncisalFace::LabialCorner)
+            },
+        ];
+        let (q, face) = candidates
+            .iter()
+            .map(|&(q, face)| ((q - c).norm(), q, face))
+            .min_by(|a, b| a.0.total_cmp(&b.0))
+            .map(|(_, q, face)| (q, face))
+            .expect("three features");
+        let to = q - c;
+        let dist = to.norm();
+        let corner = matches!(face, IncisalFace::LingualCorner | IncisalFace::LabialCorner);
+        IncisalDepth {
+            depth: r - dist,
+            normal: to / dist,
+            curvature: if corner { 1.0 / dist } else { 0.0 },
+            face,
         }
     }
 }
@@ -406,10 +483,10 @@ impl Mandible {
     /// The incisal stop's depth (m, as [`Mandible::incisal_penetration`]) and the face of the
     /// upper incisors it is measured from.
     pub fn incisal_contact(&self, q: &[f64]) -> (f64, IncisalFace) {
-        let (d, _, face) = self
+        let d = self
             .incisal
             .depth(&self.kin(q, &self.incisal.centre_rest).x);
-        (d, face)
+        (d.depth, d.face)
     }
     /// The rigid motion at q as an isometry taking rest positions to world positions
     /// (x = R X + t with t = C(s) − R C₀), e.g. to move a lower-teeth contact mesh.
@@ -544,19 +621,23 @@ impl RigidBodyDofs for Mandible {
             }
         }
 
-        // Incisal stop: V = k ∫ r(d), d the depth of the lower incisal edge's centre in the
-        // inflated upper section; ∂d/∂q = m·J, ∂²d/∂q² = m·H with m the active face's normal.
+        // Incisal stop: V = k ∫ r(δ), δ the lower incisal edge's overlap with the upper incisors'
+        // section; ∂δ/∂q = m·J and ∂²δ/∂q² = m·H − κ Jᵀ(I − m mᵀ)J with m = ∇δ and κ the
+        // curvature of the distance round a corner (0 on a face).
         if pr.incisal_stop {
             let c = self.kin(q, &self.incisal.centre_rest);
-            let (d, m, _) = self.incisal.depth(&c.x);
-            let (r, drr) = smooth_ramp(d, pr.bite_onset_m);
+            let d = self.incisal.depth(&c.x);
+            let (r, drr) = smooth_ramp(d.depth, pr.bite_onset_m);
             if drr > 0.0 {
                 let k = pr.bite_stiffness_n_per_m;
+                let m = d.normal;
                 let g = [m.dot(&c.j[0]), m.dot(&c.j[1])];
                 for a in 0..2 {
                     f[a] -= k * r * g[a];
                     for e in 0..2 {
-                        kq[a][e] -= k * (drr * g[a] * g[e] + r * m.dot(&c.h[a][e]));
+                        let hab =
+                            m.dot(&c.h[a][e]) - d.curvature * (c.j[a].dot(&c.j[e]) - g[a] * g[e]);
+                        kq[a][e] -= k * (drr * g[a] * g[e] + r * hab);
                     }
                 }
             }
@@ -621,6 +702,74 @@ impl RigidBodyDofs for Mandible {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// Over the corners of the admissible overbite (0–6 mm), overjet (1–9 mm) and edge height
+    /// (−6–2 mm): the lingual face's normal points forward and up, its tangent point on the
+    /// rest circle lies behind P and not below the edge, the rest circle touches it (δ = 0), a
+    /// forward step of the lower incisors enters it, and the depth and its normal are
+    /// continuous round the corners (sampled on circles about P and F).
+    #[test]
+    fn incisal_stop_geometry_holds_over_the_anatomy_ranges() {
+        for ob in [0.0, 0.5, 1.0, 3.4, 6.0] {
+            for oj in [1.0, 2.0, 5.0, 9.0] {
+                for e in [-6.0, -2.4, 2.0] {
+                    let a = AnatomyParams {
+                        overbite_mm: ob,
+                        overjet_mm: oj,
+                        upper_incisor_edge_mm: e,
+                        ..Default::default()
+                    };
+                    let s = IncisalStop::new(&a);
+                    let n = s.lingual_normal;
+                    let at = format!("overbite {ob}, overjet {oj}, edge {e}");
+                    // n.z = 0 exactly when the overbite is 0 and the rest circle sits under
+                    // the edge's height: a flat guidance.
+                    assert!(
+                        n.y >= 0.0 && n.z > -1e-12 && (n.norm() - 1.0).abs() < 1e-12,
+                        "{at}: {n:?}"
+                    );
+                    let touch = s.centre_rest + n * s.radius;
+                    assert!(
+                        touch.z < s.lingual_corner.z,
+                        "{at}: tangent point {touch:?}"
+                    );
+                    assert!(touch.y >= s.lingual_corner.y - 1e-15, "{at}: {touch:?}");
+                    let rest = s.depth(&s.centre_rest);
+                    assert!(
+                        rest.depth.abs() < 1e-15 && rest.face == IncisalFace::Lingual,
+                        "{at}"
+                    );
+                    let fwd = s.depth(&(s.centre_rest + Vec3::new(0.0, 0.0, 1e-5)));
+                    if n.z > 1e-6 {
+                        assert!(fwd.depth > 0.0 && fwd.normal.z > 0.0, "{at}: {fwd:?}");
+                    }
+                    for corner in [s.lingual_corner, s.labial_corner] {
+                        let mut prev: Option<IncisalDepth> = None;
+                        for k in 0..=720 {
+                            let phi = k as f64 * std::f64::consts::TAU / 720.0;
+                            let c = corner + Vec3::new(0.0, phi.sin(), phi.cos()) * 0.5e-3;
+                            let d = s.depth(&c);
+                            if let Some(p) = prev {
+                                assert!(
+                                    (d.depth - p.depth).abs() < 1e-5,
+                                    "{at}: depth jumps at {c:?}"
+                                );
+                                if d.depth < s.radius && p.depth < s.radius {
+                                    // Outside S the normal turns smoothly (≤ the 0.5° step
+                                    // round a corner, a face's normal along a face).
+                                    assert!(
+                                        d.normal.dot(&p.normal) > 0.999,
+                                        "{at}: normal jumps at {c:?}"
+                                    );
+                                }
+                            }
+                            prev = Some(d);
+                        }
+                    }
+                }
+            }
+        }
+    }
 
     #[test]
     fn the_opening_is_the_incisor_travel_signed_by_height() {
