@@ -37,6 +37,13 @@ pub trait RigidBodyDofs: Send {
     /// Sets the body's inputs (for the mandible: the nine jaw-muscle activations in
     /// [`crate::scene::JawMuscle::ALL`] order). Bodies without inputs ignore it.
     fn set_inputs(&mut self, _inputs: &[f64]) {}
+    /// The penetrations (m, positive inside) of the body's own penalty stops at `q`, by name:
+    /// the step acceptance bounds them like the contacts' (`SolverSettings::max_penetration`
+    /// and `max_penetration_increase`), so a linearly implicit step that runs into a stop it did
+    /// not see at its start is iterated or halved. Bodies without stops return none.
+    fn stop_penetrations(&self, _q: &[f64]) -> Vec<(&'static str, f64)> {
+        Vec::new()
+    }
 }
 
 /// Most generalised coordinates a body may have (the engine's limit, `fem::MAX_BODY_DOFS`).
@@ -117,6 +124,9 @@ impl RigidBodyDofs for ScaledBody {
         {
             *v *= self.scale;
         }
+    }
+    fn stop_penetrations(&self, q: &[f64]) -> Vec<(&'static str, f64)> {
+        self.inner.stop_penetrations(q)
     }
     fn set_inputs(&mut self, inputs: &[f64]) {
         self.inner.set_inputs(inputs);

@@ -816,6 +816,7 @@ impl Simulation {
             .contributors()
             .iter()
             .map(|c| c.max_penetration(x))
+            .chain(self.built.model.stop_penetrations().iter().map(|s| s.1))
             .fold(0.0, f64::max);
         self.last_stats = StepStats {
             internal_steps: report.steps,

@@ -994,7 +994,7 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             Some("mm"),
             Some(0.0),
-            "Largest contact penetration at the end of the last communication step",
+            "Largest contact penetration at the end of the last communication step (the contacts' own gaps and, with the jaw, its occlusal stops)",
         ),
         Output::MaxStepError => (
             "diagnostics.maxStepError",

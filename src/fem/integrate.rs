@@ -240,6 +240,8 @@ impl Model {
                 } else {
                     Vec::new()
                 };
+                // The bodies' own stops (the jaw's occlusal stops) at the step's start.
+                let start_stops = self.body_stop_penetrations(&self.q_n);
                 // Whether the next solve is a contact iteration from the last one's end.
                 let mut iterate = false;
                 loop {
@@ -272,7 +274,15 @@ impl Model {
                         self.settings.max_penetration,
                         &start,
                         self.settings.max_penetration_increase,
-                    ) {
+                    )
+                    .and_then(|()| {
+                        super::contributor::check_stops(
+                            &self.body_stop_penetrations(&self.q),
+                            &start_stops,
+                            self.settings.max_penetration,
+                            self.settings.max_penetration_increase,
+                        )
+                    }) {
                         Ok(()) => {
                             // Augmented-Lagrangian volume constraint: update the element
                             // pressures at the trial positions and solve the step again.

@@ -1155,6 +1155,23 @@ impl Model {
         self.map.body_start[b] - self.map.body_start[0]
     }
 
+    /// The bodies' own stops' penetrations (m) in the current state, by name (the jaw's
+    /// occlusal stops; [`RigidBodyDofs::stop_penetrations`]).
+    pub fn stop_penetrations(&self) -> Vec<(&'static str, f64)> {
+        self.body_stop_penetrations(&self.q)
+    }
+
+    /// The bodies' own stops' penetrations (m) at the body coordinates `q` (laid out like
+    /// `self.q`), by name, body after body ([`RigidBodyDofs::stop_penetrations`]).
+    pub(crate) fn body_stop_penetrations(&self, q: &[f64]) -> Vec<(&'static str, f64)> {
+        let mut out = Vec::new();
+        for (b, body) in self.bodies.iter().enumerate() {
+            let s = self.q_offset(b);
+            out.extend(body.stop_penetrations(&q[s..s + self.map.body_n[b]]));
+        }
+        out
+    }
+
     /// Writes held components: x_c = start + θ (target − start) (start = `from` or target).
     pub(crate) fn apply_prescribed(&mut self, theta: f64, from: Option<&[Vec3]>) {
         for i in 0..self.x.len() {

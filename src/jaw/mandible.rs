@@ -692,6 +692,18 @@ impl RigidBodyDofs for Mandible {
         }
     }
 
+    /// The molar stop's and the incisal stop's penetrations (those that act).
+    fn stop_penetrations(&self, q: &[f64]) -> Vec<(&'static str, f64)> {
+        let mut out = Vec::with_capacity(2);
+        if self.params.bite_stop {
+            out.push(("jaw-molar-stop", self.bite_penetration(q)));
+        }
+        if self.params.incisal_stop {
+            out.push(("jaw-incisal-stop", self.incisal_penetration(q)));
+        }
+        out
+    }
+
     fn set_inputs(&mut self, inputs: &[f64]) {
         if let Ok(a) = <&[f64; 9]>::try_from(inputs) {
             self.set_activations(a);

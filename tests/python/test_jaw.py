@@ -21,24 +21,23 @@ HEIGHT = "jaw.incisorHeight"
 #: The default anatomy's overjet and overbite (mm, `anatomy.overjet`, `anatomy.overbite`), and
 #: the lower incisors' edge radius and the upper edge's thickness (mm, src/anatomy.rs).
 OVERJET, OVERBITE, LOWER_EDGE_RADIUS, UPPER_EDGE = 5.0, 3.4, 1.0, 1.0
+#: The elevators whose lines also pull the jaw forward, and the protruders.
+ELEVATORS = ("jaw.anteriorTemporalis", "jaw.superficialMasseter", "jaw.deepMasseter",
+             "jaw.medialPterygoid")
+PROTRUDERS = ("jaw.inferiorLateralPterygoid", "jaw.superiorLateralPterygoid")
 
 
-def lingual_slope() -> float:
-    """How far (mm) the upper incisors' lingual face drops per mm forward: the line from the
-    upper edge's lingual corner tangent to the lower edge's rest circle (src/jaw/mandible.rs),
-    re-derived here from that construction."""
+def lingual_normal() -> tuple[float, float]:
+    """The upper incisors' lingual face's unit normal (y, z): the line from the upper edge's
+    lingual corner tangent to the lower edge's rest circle (src/jaw/mandible.rs), re-derived
+    here from that construction."""
     r = LOWER_EDGE_RADIUS
     vy, vz = OVERBITE - r, -(OVERJET + r - UPPER_EDGE)
     d = math.hypot(vy, vz)
     (hy, hz), (py, pz) = (vy / d, vz / d), (-vz / d, vy / d)
     c = -r / d
     s = math.sqrt(1.0 - c * c)
-    ny, nz = c * hy + s * py, c * hz + s * pz
-    return nz / ny
-#: The elevators whose lines also pull the jaw forward, and the protruders.
-ELEVATORS = ("jaw.anteriorTemporalis", "jaw.superficialMasseter", "jaw.deepMasseter",
-             "jaw.medialPterygoid")
-PROTRUDERS = ("jaw.inferiorLateralPterygoid", "jaw.superiorLateralPterygoid")
+    return c * hy + s * py, c * hz + s * pz
 
 
 def test_the_incisor_outputs_are_the_travel_whose_length_is_the_opening(fmu):
@@ -67,48 +66,49 @@ def test_the_incisor_outputs_stay_zero_with_the_jaw_at_rest(fmu):
     assert all(o[PROTRUSION] == 0.0 and o[HEIGHT] == 0.0 for o in hist)
 
 
-@pytest.mark.parametrize("full_newton, tolerance", [(False, 0.15), (True, 0.05)],
-                         ids=["linearly-implicit", "full-Newton"])
-def test_a_protruding_jaw_goes_over_the_upper_incisors_not_through_them(fmu, full_newton, tolerance):
-    """Protruders 0 -> 0.3 and elevators 0 -> 0.1 over 200 ms, held to 300 ms (coarse level).
+@pytest.mark.parametrize("full_newton", [False, True], ids=["linearly-implicit", "full-Newton"])
+def test_a_protruding_jaw_goes_over_the_upper_incisors_not_through_them(fmu, full_newton):
+    """Protruders 0 -> 0.2 and elevators 0 -> 0.05 over 400 ms, held to 500 ms (coarse level).
 
-    Until they are past the upper incisors (the overjet plus the lower edge's 2 mm) the lower
-    incisors stay under the upper ones' lingual face, which drops 0.73 mm per mm forward, and
-    their edge (the overbite, 3.4 mm, below occlusion). That bound has the sharp corner of the
-    two faces; the stop rounds it by the lower edge's radius, which lets the incisors ride up to
-    0.04 mm higher as they round the upper edge's lingual corner. With full Newton within 0.05 mm
-    (measured 0.039 mm at the corner, 0.001 mm on the lingual face: the penalty's depth). The
-    default linearly implicit step sees the stop
-    only once a step has run into it, so the first step of contact overshoots by about the
-    jaw's travel in one step: 0.12 mm above the face at 15 ms (25 mm/s, 5 ms steps), back on it
-    at the next step; hence 0.15 mm there. Without the incisal stop the jaw pivoted on the
-    molar stop and the incisors rose through the upper ones (jaw alone: 1.0 mm forward and
-    0.3 mm up with the elevators alone, 2.8 mm deep on the way forward, `tests/jaw_dynamics.rs`;
-    through this FMU built without it, 1.3 mm above the face at 1.5 mm forward). They end in
-    front of the upper incisors, above their rest height, and the lips stay out of them within
-    0.3 mm beyond rest (0.12 / 0.20 mm measured with the linearly implicit step / full Newton, in a
-    forward shot of 9 mm in 50 ms; the upper lip went
-    1.0 mm deep before it touched the lower incisors).
+    While the lower incisors' edge is on the upper ones' lingual face (up to 4.4 mm forward) it
+    stays under that face, which drops 0.73 mm per mm forward, and while it is under their edge
+    (5-6 mm forward) it stays the overbite (3.4 mm) below occlusion; between and beyond, the
+    stop rounds the corners by the lower edge's radius. Within 0.05 mm with either solver (the
+    incisor point and the edge's centre move alike but for the jaw's small rotation; measured
+    0.012 / 0.002 mm with the linearly implicit step / full Newton). Since the occlusal stops are in the step acceptance, a linearly implicit step no
+    longer overshoots the face once by the jaw's travel in one step (0.12 mm in an earlier
+    version). Without the incisal stop the jaw pivoted on the molar stop and the incisors rose
+    through the upper ones (jaw alone: 1.0 mm forward and 0.3 mm up with the elevators alone,
+    2.8 mm deep on the way forward, `tests/jaw_dynamics.rs`; an FMU built without it fails here,
+    0.16 mm above the face at 1.15 mm forward, the first point checked). They end in front of the upper incisors, above
+    their rest height, and the lips stay out of them within 0.3 mm beyond rest (0.10 / 0.06 mm
+    measured with the linearly implicit step / full Newton, the jaw snapping forward at 0.3 m/s
+    past the edge; the upper lip went 1.0 mm deep before it touched the lower incisors).
     """
-    ramp = {m: [(0.0, 0.0), (0.2, 0.3)] for m in PROTRUDERS}
-    ramp.update({m: [(0.0, 0.0), (0.2, 0.1)] for m in ELEVATORS})
+    ramp = {m: [(0.0, 0.0), (0.4, 0.2)] for m in PROTRUDERS}
+    ramp.update({m: [(0.0, 0.0), (0.4, 0.05)] for m in ELEVATORS})
     with Instance(fmu) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0, lx.SCENE_JAW_PARAM: True,
                          "solver.fullNewton": full_newton})
         hist = []
-        for k in range(60):
+        for k in range(100):
             t = k * 0.005
             assert inst.set_real(sorted(ramp), [lx.profile_at(ramp[m], t) for m in sorted(ramp)]) == OK
             assert inst.do_step(t, 0.005) == OK, inst.log_text()
             hist.append(inst.outputs())
-    slope = lingual_slope()
+    ny, nz = lingual_normal()
+    slope = nz / ny
     assert 0.7 < slope < 0.75, slope
-    behind = [o for o in hist if 0.0 < o[PROTRUSION] < OVERJET + 2 * LOWER_EDGE_RADIUS]
-    assert len(behind) >= 3, [(o[PROTRUSION], o[HEIGHT]) for o in hist]
-    for o in behind:
+    r, w = LOWER_EDGE_RADIUS, UPPER_EDGE
+    # The edge's centre meets the normal through the lingual corner at this protrusion; it is
+    # under the edge between OVERJET + r - w and OVERJET + r.
+    lingual_end = OVERJET + r - w - r * nz
+    on_face = [(o, -slope * o[PROTRUSION]) for o in hist if 0.0 < o[PROTRUSION] <= lingual_end]
+    on_edge = [(o, -OVERBITE) for o in hist if OVERJET + r - w <= o[PROTRUSION] <= OVERJET + r]
+    assert len(on_face) >= 3, [(o[PROTRUSION], o[HEIGHT]) for o in hist]
+    for o, bound in on_face + on_edge:
         p, h = o[PROTRUSION], o[HEIGHT]
-        assert h <= max(-slope * p, -OVERBITE) + tolerance, \
-            f"in the upper incisors: {p:.2f} mm forward, {h:.2f} mm up"
+        assert h <= bound + 0.05, f"in the upper incisors: {p:.2f} mm forward, {h:.2f} mm up"
     last = hist[-1]
     assert last[PROTRUSION] > OVERJET + 5.0 and last[HEIGHT] > 0.0, last
     worst = max(o["diagnostics.teethOverlapBeyondRest"] for o in hist)
