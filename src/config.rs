@@ -59,8 +59,9 @@ pub struct SolverSettings {
     /// Lumped or consistent mass.
     pub mass: MassKind,
     /// Largest contact penetration (m) a linearly implicit step may end with: an attempt whose
-    /// solve leaves any contributor deeper ([`crate::fem::ForceContributor::max_penetration`]) is
-    /// rejected and halved like one that inverts an element. Default 5e-4 m (0.5 mm, five times
+    /// solve leaves any contributor deeper ([`crate::fem::ForceContributor::max_penetration`]), or
+    /// a body's stop ([`crate::rigid::RigidBodyDofs::stop_penetrations`]: the jaw's occlusal
+    /// stops, since session 21), is rejected and halved like one that inverts an element. Default 5e-4 m (0.5 mm, five times
     /// the 0.1 mm bound for resting contact, so the contact law and its multipliers, not
     /// the step size, keep normal runs within 0.1 mm; a step input of the OO presses the lips
     /// 0.1–0.4 mm into the teeth for a few milliseconds before the multipliers catch up, and no
@@ -70,7 +71,10 @@ pub struct SolverSettings {
     /// Largest deepening (m) of a contact point's penetration over one linearly implicit step: a
     /// step that leaves a point more than this deeper than at its start cut through a contact
     /// that its linearisation at the start did not see, and is rejected and halved.
-    /// Checked per contact point ([`crate::fem::ForceContributor::penetrations`]). Default 1e-4 m
+    /// Checked per contact point ([`crate::fem::ForceContributor::penetrations`]) and per body
+    /// stop (a stop's violation is iterated or halved, never given a multiplier pass: it has no
+    /// multiplier). Since the jaw's stops are checked, a jaw that reaches its molars faster than
+    /// this per smallest sub-step (about 2.6 m/s at 10 ms steps and depth 8) is refused. Default 1e-4 m
     /// (the 0.1 mm): default runs at level 1 never reach it (at level 0 the all-layer
     /// cases of experiment 2 halve one step, their lips closing 0.13 mm deep in 5 ms), while at
     /// 25 ms steps without it the lower-teeth contact of experiment 3 jumped from 0.13 to

@@ -37,7 +37,8 @@ pub trait RigidBodyDofs: Send {
     /// Sets the body's inputs (for the mandible: the nine jaw-muscle activations in
     /// [`crate::scene::JawMuscle::ALL`] order). Bodies without inputs ignore it.
     fn set_inputs(&mut self, _inputs: &[f64]) {}
-    /// The penetrations (m, positive inside) of the body's own penalty stops at `q`, by name:
+    /// The penetrations (m, positive inside) of the body's contact-like penalty stops at `q`
+    /// (the jaw's occlusal stops; its joint limits are not contacts and are left out), by name:
     /// the step acceptance bounds them like the contacts' (`SolverSettings::max_penetration`
     /// and `max_penetration_increase`), so a linearly implicit step that runs into a stop it did
     /// not see at its start is iterated or halved. Bodies without stops return none.

@@ -1247,7 +1247,7 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some("mm"),
             Some(0.0),
             None,
-            "Linearly implicit: a step ending with a contact deeper than this (> 0) is rejected and halved",
+            "Linearly implicit: a step ending with a contact or an occlusal stop of the jaw deeper than this (> 0) is rejected and halved",
         ),
         Parameter::MaxPenetrationIncrease => info(
             "solver.maxPenetrationIncrease",
@@ -1256,7 +1256,7 @@ fn param_info(p: Parameter) -> ParamInfo {
             Some("mm"),
             Some(0.0),
             None,
-            "Linearly implicit: a step that deepens any contact point by more than this (> 0) is rejected and halved",
+            "Linearly implicit: a step that deepens any contact point or occlusal stop of the jaw by more than this (> 0) is rejected and halved",
         ),
         Parameter::MaxVolumeChange => dimless(
             "solver.maxVolumeChange",

@@ -48,35 +48,6 @@ pub trait ForceContributor: Send {
 /// exceeds `bound` (m), or when one of its contact points is more than `increase` (m) deeper than
 /// at the step's start (`start`: [`ForceContributor::penetrations`] at the start, one entry per
 /// contributor; empty when not checked), so the step is rejected and halved.
-/// The same bounds on the rigid bodies' own stops ([`crate::rigid::RigidBodyDofs::stop_penetrations`]):
-/// `now` and `start` the stops' penetrations at the trial and at the step's start, in the same
-/// order.
-pub(crate) fn check_stops(
-    now: &[(&'static str, f64)],
-    start: &[(&'static str, f64)],
-    bound: f64,
-    increase: f64,
-) -> Result<(), StepError> {
-    for (k, &(name, depth)) in now.iter().enumerate() {
-        if depth > bound || depth.is_nan() {
-            return Err(StepError::Penetration {
-                contributor: name.to_string(),
-                depth,
-            });
-        }
-        if let Some(&(_, from)) = start.get(k)
-            && depth - from.max(0.0) > increase
-        {
-            return Err(StepError::PenetrationIncrease {
-                contributor: name.to_string(),
-                from: from.max(0.0),
-                to: depth,
-            });
-        }
-    }
-    Ok(())
-}
-
 pub(crate) fn check_penetration(
     contributors: &[Box<dyn ForceContributor>],
     x: &[Vec3],
@@ -111,6 +82,35 @@ pub(crate) fn check_penetration(
                 contributor: c.name().to_string(),
                 from,
                 to,
+            });
+        }
+    }
+    Ok(())
+}
+
+/// The same bounds on the rigid bodies' own stops ([`crate::rigid::RigidBodyDofs::stop_penetrations`]):
+/// `now` and `start` the stops' penetrations at the trial and at the step's start, in the same
+/// order.
+pub(crate) fn check_stops(
+    now: &[(&'static str, f64)],
+    start: &[(&'static str, f64)],
+    bound: f64,
+    increase: f64,
+) -> Result<(), StepError> {
+    for (k, &(name, depth)) in now.iter().enumerate() {
+        if depth > bound || depth.is_nan() {
+            return Err(StepError::Penetration {
+                contributor: name.to_string(),
+                depth,
+            });
+        }
+        if let Some(&(_, from)) = start.get(k)
+            && depth - from.max(0.0) > increase
+        {
+            return Err(StepError::PenetrationIncrease {
+                contributor: name.to_string(),
+                from: from.max(0.0),
+                to: depth,
             });
         }
     }

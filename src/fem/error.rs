@@ -135,9 +135,11 @@ pub enum RejectionCause {
     Newton,
     /// A non-finite value appeared.
     NonFinite,
-    /// A contact went deeper than `solver.maxPenetration`.
+    /// A contact (or a body's stop, e.g. the jaw's occlusal stops) went deeper than
+    /// `solver.maxPenetration`.
     Penetration,
-    /// A contact deepened by more than `solver.maxPenetrationIncrease` in one step.
+    /// A contact (or a body's stop) deepened by more than `solver.maxPenetrationIncrease` in one
+    /// step.
     PenetrationIncrease,
     /// An element's volume changed by more than `solver.maxVolumeChange`.
     VolumeChange,

@@ -268,13 +268,16 @@ impl Model {
                     if max_dv > self.settings.max_volume_change {
                         return Err(self.volume_change_error());
                     }
-                    match super::contributor::check_penetration(
+                    // The contacts, then the bodies' stops; `true` marks a stop's violation,
+                    // which has no multiplier for a pass to update.
+                    let checked = super::contributor::check_penetration(
                         &self.contributors,
                         &self.x,
                         self.settings.max_penetration,
                         &start,
                         self.settings.max_penetration_increase,
                     )
+                    .map_err(|e| (e, false))
                     .and_then(|()| {
                         super::contributor::check_stops(
                             &self.body_stop_penetrations(&self.q),
@@ -282,7 +285,9 @@ impl Model {
                             self.settings.max_penetration,
                             self.settings.max_penetration_increase,
                         )
-                    }) {
+                        .map_err(|e| (e, true))
+                    });
+                    match checked {
                         Ok(()) => {
                             // Augmented-Lagrangian volume constraint: update the element
                             // pressures at the trial positions and solve the step again.
@@ -302,7 +307,12 @@ impl Model {
                             iteration += 1;
                             iterate = true;
                         }
-                        Err(e) if pass >= self.settings.contact_augmentations => return Err(e),
+                        // A stop's violation: a pass would re-solve the same step from its start
+                        // unchanged; halve instead.
+                        Err((e, true)) => return Err(e),
+                        Err((e, false)) if pass >= self.settings.contact_augmentations => {
+                            return Err(e);
+                        }
                         Err(_) => {
                             pass += 1;
                             for c in self.contributors.iter_mut() {

@@ -19,8 +19,10 @@
 //! - light frame damping: −d_t ċ at the centre of mass and −d_r θ̇;
 //! - the occlusal stops, one-sided smooth penalties: the bite stop on the upward penetration of
 //!   the lower occlusal stop point (first molar) above its occlusion height, and the incisal
-//!   stop on the lower incisors' rounded edge inside the upper incisors' section (their lingual
-//!   face, which guides a protruding jaw down, and their incisal edge);
+//!   stop on the lower incisors' rounded edge's overlap with the upper incisors' section (their
+//!   lingual face, which guides a protruding jaw down, their incisal edge and their labial
+//!   face, the corners rounded); both are bounded by the step acceptance like the contacts
+//!   ([`RigidBodyDofs::stop_penetrations`]);
 //! - joint limits: one-sided penalties keeping s in [0, L] and, optionally, θ ≤ θ_max;
 //! - the nine bilateral line muscles (see [`crate::jaw::muscle`]).
 
@@ -308,7 +310,21 @@ impl IncisalStop {
             .map(|(_, q, face)| (q, face))
             .expect("three features");
         let to = q - c;
+        // Outside S the distance is positive; at round-off distance from the boundary the
+        // nearest face's normal stands in for the direction (depth r either way).
         let dist = to.norm();
+        if dist < 1e-15 {
+            let &(d, normal, face) = inside
+                .iter()
+                .min_by(|a, b| a.0.total_cmp(&b.0))
+                .expect("three faces");
+            return IncisalDepth {
+                depth: r + d,
+                normal,
+                curvature: 0.0,
+                face,
+            };
+        }
         let corner = matches!(face, IncisalFace::LingualCorner | IncisalFace::LabialCorner);
         IncisalDepth {
             depth: r - dist,
@@ -714,6 +730,54 @@ impl RigidBodyDofs for Mandible {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// The depth against a brute-force distance: the section's boundary (the lingual face and
+    /// the labial face 15 mm up, the edge between) sampled every 2.5 µm, on a grid of centres
+    /// round the upper incisal edge, inside and outside the section, for the reference subject
+    /// and a shallow, wide bite.
+    #[test]
+    fn incisal_depth_is_the_overlap_with_the_section() {
+        for (ob, oj) in [(3.4, 5.0), (0.5, 8.0)] {
+            let a = AnatomyParams {
+                overbite_mm: ob,
+                overjet_mm: oj,
+                ..Default::default()
+            };
+            let s = IncisalStop::new(&a);
+            let (p, f, t) = (s.lingual_corner, s.labial_corner, s.lingual_tangent());
+            let step = 2.5e-6;
+            let mut boundary = Vec::new();
+            for k in 0..6000 {
+                boundary.push(p + t * (k as f64 * step));
+                boundary.push(f + Vec3::y() * (k as f64 * step));
+            }
+            let w = f.z - p.z;
+            for k in 0..=(w / step) as usize {
+                boundary.push(p + Vec3::z() * (k as f64 * step));
+            }
+            for i in 0..=28 {
+                for j in 0..=36 {
+                    let c = Vec3::new(
+                        0.0,
+                        p.y - 3e-3 + i as f64 * 0.25e-3,
+                        -7e-3 + j as f64 * 0.25e-3,
+                    );
+                    let dist = boundary
+                        .iter()
+                        .map(|b| (b - c).norm())
+                        .fold(f64::INFINITY, f64::min);
+                    let n = s.lingual_normal;
+                    let inside = n.dot(&(c - p)) >= 0.0 && c.y >= p.y && c.z <= 0.0;
+                    let want = s.radius + if inside { dist } else { -dist };
+                    let got = s.depth(&c).depth;
+                    assert!(
+                        (got - want).abs() < 2e-6,
+                        "overbite {ob}, overjet {oj}, {c:?}: {got} against {want}"
+                    );
+                }
+            }
+        }
+    }
 
     /// Over the corners of the admissible overbite (0–6 mm), overjet (1–9 mm) and edge height
     /// (−6–2 mm): the lingual face's normal points forward and up, its tangent point on the

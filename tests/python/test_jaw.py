@@ -105,7 +105,8 @@ def test_a_protruding_jaw_goes_over_the_upper_incisors_not_through_them(fmu, ful
     lingual_end = OVERJET + r - w - r * nz
     on_face = [(o, -slope * o[PROTRUSION]) for o in hist if 0.0 < o[PROTRUSION] <= lingual_end]
     on_edge = [(o, -OVERBITE) for o in hist if OVERJET + r - w <= o[PROTRUSION] <= OVERJET + r]
-    assert len(on_face) >= 3, [(o[PROTRUSION], o[HEIGHT]) for o in hist]
+    # The jaw slides the edge in about 10 ms: one or two outputs fall there (measured).
+    assert len(on_face) >= 3 and len(on_edge) >= 1, [(o[PROTRUSION], o[HEIGHT]) for o in hist]
     for o, bound in on_face + on_edge:
         p, h = o[PROTRUSION], o[HEIGHT]
         assert h <= bound + 0.05, f"in the upper incisors: {p:.2f} mm forward, {h:.2f} mm up"
