@@ -265,17 +265,21 @@ impl IncisalStop {
             (c.y - p.y, Vec3::y(), IncisalFace::Edge),
             (-c.z, -Vec3::z(), IncisalFace::Labial),
         ];
-        if inside.iter().all(|x| x.0 >= 0.0) {
+        // Inside S (and at round-off distance outside it): r plus the least face distance.
+        let by_faces = || {
             let &(d, normal, face) = inside
                 .iter()
                 .min_by(|a, b| a.0.total_cmp(&b.0))
                 .expect("three faces");
-            return IncisalDepth {
+            IncisalDepth {
                 depth: r + d,
                 normal,
                 curvature: 0.0,
                 face,
-            };
+            }
+        };
+        if inside.iter().all(|x| x.0 >= 0.0) {
+            return by_faces();
         }
         // Outside: the nearest point of the lingual ray from P, the edge P–F and the labial ray
         // from F (a clamped parameter is a corner).
@@ -314,16 +318,7 @@ impl IncisalStop {
         // nearest face's normal stands in for the direction (depth r either way).
         let dist = to.norm();
         if dist < 1e-15 {
-            let &(d, normal, face) = inside
-                .iter()
-                .min_by(|a, b| a.0.total_cmp(&b.0))
-                .expect("three faces");
-            return IncisalDepth {
-                depth: r + d,
-                normal,
-                curvature: 0.0,
-                face,
-            };
+            return by_faces();
         }
         let corner = matches!(face, IncisalFace::LingualCorner | IncisalFace::LabialCorner);
         IncisalDepth {
