@@ -316,3 +316,66 @@ fn a_protruding_jaw_carries_its_incisors_past_the_upper_ones_and_under_the_upper
     );
     assert!(r.max_volume_change < 0.05);
 }
+
+/// The occlusal stops are in the linearly implicit step's acceptance like the contacts. The
+/// stability report's closer slam (`closerStep1 dampingPositivePart`, shortened: the openers at
+/// 0.25 for 200 ms, then off and every elevator at 1.0; coarse level, 10 ms steps, the
+/// positive-part damping) shuts the jaw within one communication step, and its molars meet
+/// faster than the smallest sub-step resolves: checked, the step is refused naming the molar
+/// stop; with both bounds off (the library's infinity) it is accepted with the molars deeper.
+#[test]
+fn the_occlusal_stops_are_bounded_by_the_step_acceptance() {
+    let run = |checked: bool| {
+        let mut cfg = coarse_jaw_config();
+        cfg.materials.damping_positive_part = true;
+        if !checked {
+            cfg.solver.max_penetration = f64::INFINITY;
+            cfg.solver.max_penetration_increase = f64::INFINITY;
+        }
+        let mut sim = Simulation::new(cfg).unwrap();
+        let mut deepest = 0.0f64;
+        for k in 0..23 {
+            let t = k as f64 * COMMUNICATION_STEP;
+            let (open, close) = if t < 0.2 - 1e-9 {
+                (0.25, 0.0)
+            } else {
+                (0.0, 1.0)
+            };
+            for m in JawMuscle::ALL {
+                let opener = matches!(
+                    m,
+                    JawMuscle::AnteriorDigastric | JawMuscle::InferiorLateralPterygoid
+                );
+                let elevator = !opener && m != JawMuscle::SuperiorLateralPterygoid;
+                sim.set_jaw_activation(
+                    m,
+                    if opener {
+                        open
+                    } else if elevator {
+                        close
+                    } else {
+                        0.0
+                    },
+                );
+            }
+            if let Err(e) = sim.advance(COMMUNICATION_STEP) {
+                return Err((t, e.reason));
+            }
+            let stops = sim.model().stop_penetrations();
+            deepest = deepest.max(stops.iter().fold(0.0f64, |m, s| m.max(s.1)));
+        }
+        Ok(deepest)
+    };
+    let checked = run(true);
+    let unchecked = run(false);
+    eprintln!("closer slam: checked {checked:?}, unchecked {unchecked:?}");
+    // Measured (session 21): refused at 0.2 s, the molars 0.129 mm deeper in one step; unchecked
+    // the molars 0.157 mm deep at the communication points that follow.
+    let (t, reason) = checked.expect_err("the slam is refused");
+    assert!(
+        reason.contains("jaw-molar-stop") && t > 0.19,
+        "{t} s: {reason}"
+    );
+    let deepest = unchecked.expect("without the bounds the slam is accepted");
+    assert!(deepest > 0.1e-3, "molars {deepest} m deep");
+}

@@ -75,9 +75,10 @@ def test_a_protruding_jaw_goes_over_the_upper_incisors_not_through_them(fmu, ful
     (5-6 mm forward) it stays the overbite (3.4 mm) below occlusion; between and beyond, the
     stop rounds the corners by the lower edge's radius. Within 0.05 mm with either solver (the
     incisor point and the edge's centre move alike but for the jaw's small rotation; measured
-    0.012 / 0.002 mm with the linearly implicit step / full Newton). Since the occlusal stops are in the step acceptance, a linearly implicit step no
-    longer overshoots the face once by the jaw's travel in one step (0.12 mm in an earlier
-    version). Without the incisal stop the jaw pivoted on the molar stop and the incisors rose
+    0.012 / 0.002 mm with the linearly implicit step / full Newton; a faster protrusion, 0.3 /
+    0.1 over 200 ms, overshoots the lingual face by 0.094 mm for one linearly implicit step,
+    within the step acceptance's 0.1 mm increase bound, which the occlusal stops share with the
+    contacts). Without the incisal stop the jaw pivoted on the molar stop and the incisors rose
     through the upper ones (jaw alone: 1.0 mm forward and 0.3 mm up with the elevators alone,
     2.8 mm deep on the way forward, `tests/jaw_dynamics.rs`; an FMU built without it fails here,
     0.16 mm above the face at 1.15 mm forward, the first point checked). They end in front of the upper incisors, above
