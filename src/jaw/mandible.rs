@@ -81,7 +81,8 @@ pub struct JawParams {
     /// Whether the incisal stop acts (same stiffness and onset as the bite stop): the lower
     /// incisors' edge cannot enter the upper incisors. Without it a jaw that protrudes while it
     /// closes pivots on the molar stop and carries its incisors through the upper ones (jaw alone,
-    /// lateral pterygoids 0.3 and closers 0.1: 15 mm forward, 3 mm up; `tests/jaw_dynamics.rs`).
+    /// lateral pterygoids 0.3 and the forward-pulling elevators 0.1: 2.8 mm into them on the way
+    /// forward; `tests/jaw_dynamics.rs`).
     pub incisal_stop: bool,
     /// Whether the joint limits on s act.
     pub path_limits: bool,
@@ -326,6 +327,33 @@ impl IncisalStop {
             normal: to / dist,
             curvature: if corner { 1.0 / dist } else { 0.0 },
             face,
+        }
+    }
+}
+
+/// Adds an occlusal stop's penalty V = k ∫ r(δ) to the generalised force `f` and its
+/// q-derivative `kq`: δ the stop's depth at the body point `p`, m = ∇δ with respect to the point
+/// and κ the curvature of δ across m, so that ∂δ/∂q = m·J and ∂²δ/∂q² = m·H − κ Jᵀ(I − m mᵀ)J
+/// (k and the onset are the bite stop's).
+fn occlusal_penalty(
+    pr: &JawParams,
+    p: &PointKin,
+    depth: f64,
+    m: Vec3,
+    curvature: f64,
+    f: &mut [f64; 2],
+    kq: &mut [[f64; 2]; 2],
+) {
+    let (r, drr) = smooth_ramp(depth, pr.bite_onset_m);
+    if drr > 0.0 {
+        let k = pr.bite_stiffness_n_per_m;
+        let g = [m.dot(&p.j[0]), m.dot(&p.j[1])];
+        for a in 0..2 {
+            f[a] -= k * r * g[a];
+            for e in 0..2 {
+                let hab = m.dot(&p.h[a][e]) - curvature * (p.j[a].dot(&p.j[e]) - g[a] * g[e]);
+                kq[a][e] -= k * (drr * g[a] * g[e] + r * hab);
+            }
         }
     }
 }
@@ -616,42 +644,18 @@ impl RigidBodyDofs for Mandible {
         f[1] -= dr * v[1];
         kv[1][1] -= dr;
 
-        // Bite stop: V = k ∫ r(d), d = y_B(q) − y_B0.
+        // Occlusal stops: V = k ∫ r(δ). The bite stop's δ = y_B(q) − y_B0 (m = +y, κ = 0); the
+        // incisal stop's δ is the lower incisal edge's overlap with the upper incisors' section
+        // (m its gradient, κ the distance's curvature round a corner, 0 on a face).
         if pr.bite_stop {
             let b = self.kin(q, &self.bite_point_rest);
             let d = b.x.y - self.bite_point_rest.y;
-            let (r, drr) = smooth_ramp(d, pr.bite_onset_m);
-            if drr > 0.0 {
-                let k = pr.bite_stiffness_n_per_m;
-                for a in 0..2 {
-                    f[a] -= k * r * b.j[a].y;
-                    for e in 0..2 {
-                        kq[a][e] -= k * (drr * b.j[a].y * b.j[e].y + r * b.h[a][e].y);
-                    }
-                }
-            }
+            occlusal_penalty(pr, &b, d, Vec3::y(), 0.0, &mut f, &mut kq);
         }
-
-        // Incisal stop: V = k ∫ r(δ), δ the lower incisal edge's overlap with the upper incisors'
-        // section; ∂δ/∂q = m·J and ∂²δ/∂q² = m·H − κ Jᵀ(I − m mᵀ)J with m = ∇δ and κ the
-        // curvature of the distance round a corner (0 on a face).
         if pr.incisal_stop {
             let c = self.kin(q, &self.incisal.centre_rest);
             let d = self.incisal.depth(&c.x);
-            let (r, drr) = smooth_ramp(d.depth, pr.bite_onset_m);
-            if drr > 0.0 {
-                let k = pr.bite_stiffness_n_per_m;
-                let m = d.normal;
-                let g = [m.dot(&c.j[0]), m.dot(&c.j[1])];
-                for a in 0..2 {
-                    f[a] -= k * r * g[a];
-                    for e in 0..2 {
-                        let hab =
-                            m.dot(&c.h[a][e]) - d.curvature * (c.j[a].dot(&c.j[e]) - g[a] * g[e]);
-                        kq[a][e] -= k * (drr * g[a] * g[e] + r * hab);
-                    }
-                }
-            }
+            occlusal_penalty(pr, &c, d.depth, d.normal, d.curvature, &mut f, &mut kq);
         }
 
         // Joint limits on s (fossa behind, crest in front) and the optional rotation stop.
