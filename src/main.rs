@@ -598,13 +598,20 @@ fn mesh(args: &[String]) -> Result<(), String> {
     let mut anatomy = AnatomyParams::default();
     anatomy_flags(args, &mut anatomy)?;
     anatomy.validate().map_err(|e| e.to_string())?;
-    println!("level | elements | nodes | min scaled Jacobian | median edge (mm)");
+    println!(
+        "level | elements | nodes | min scaled Jacobian | median edge (mm) | deep nodes lifted off the teeth (largest lift, mm)"
+    );
     for l in levels {
         let f = lipjaw::face::build_face(&anatomy, l).map_err(|e| e.to_string())?;
         let r = f.report;
         println!(
-            "{l:?} | {} | {} | {:.3} | {:.2}",
-            r.elements, r.nodes, r.min_scaled_jacobian, r.median_edge_mm
+            "{l:?} | {} | {} | {:.3} | {:.2} | {} ({:.3})",
+            r.elements,
+            r.nodes,
+            r.min_scaled_jacobian,
+            r.median_edge_mm,
+            r.lifted_nodes,
+            r.max_lift_mm
         );
     }
     Ok(())

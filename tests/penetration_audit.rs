@@ -58,26 +58,59 @@ fn at_rest_the_deep_faces_keep_out_of_the_teeth_on_every_level() {
     // edge along the vestibule line (its own tolerance 0.1 mm in the section) and the faces
     // chord the arch besides: 0.123, 0.117, 0.106 mm on levels 1–3 with the nodes on the teeth
     // (session 19); with the deep surface standing off by the arch's sag between its columns
-    // (session 20) 0.342, 0.086, 0.095, 0.095 mm on levels 0–3. The coarse level's 4 mm columns
-    // twist across the mouth corners, where the edge row rises onto the edge over one ring
-    // width (0.375 mm before the lift), the bound exceeded there alone. The contact takes
+    // (session 20) 0.342, 0.086, 0.095, 0.095 mm on levels 0–3. The coarse level's 3.7 mm
+    // columns let the edge row rise onto the edge within one column interval at the mouth
+    // corners, and that face crossed the crest diagonally; since session 23 the generator lifts
+    // the faces still deeper than the tolerance off the teeth (14 nodes on level 0, by at most
+    // 0.27 mm; none on levels 1–3, which are unchanged): 0.093 mm on level 0. The contact takes
     // each slave point's rest depth as its zero, so the rest posture carries no contact force,
     // and the runs' audit reports the depth beyond rest besides.
-    let depths: Vec<f64> = MeshLevel::ALL
-        .into_iter()
-        .map(|level| {
-            let face = build_face_part(&AnatomyParams::default(), level, false).expect("default");
+    for level in MeshLevel::ALL {
+        let face = build_face_part(&AnatomyParams::default(), level, false).expect("default");
+        let o = audit(&face).check(&face.mesh.nodes);
+        let r = face.report;
+        eprintln!(
+            "{level:?}: lips in the teeth at rest {:.3} mm; {} deep nodes lifted, by at most {:.3} mm",
+            o.lip_teeth_mm, r.lifted_nodes, r.max_lift_mm
+        );
+        assert!(o.lip_lip_mm < 1e-6, "{level:?}: {o:?}");
+        assert!(o.lip_teeth_mm < 0.1, "{level:?}: {o:?}");
+        if level == MeshLevel::Coarse {
+            assert!(r.lifted_nodes > 0 && r.max_lift_mm < 0.3, "{r:?}");
+        } else {
+            // The analytic placement suffices: the default anatomy's levels 1–3 are the meshes
+            // of session 20.
+            assert_eq!(r.lifted_nodes, 0, "{level:?}");
+        }
+    }
+}
+
+#[test]
+fn at_rest_the_deep_faces_keep_out_of_the_teeth_whatever_the_incisal_edge() {
+    // Session 18's known limitation (`edge_row` in the generator): where the edge row stops
+    // short of the edge it stays on the teeth below it and its faces cut in, 0.35 mm at level 1
+    // for `upperIncisorEdge` 0 and 0.80 mm for −1. The lift takes them off the teeth, by at
+    // most 0.5 mm per node (session 23, levels 0 / 1: 0.095 / 0.095 mm at rest for 0 mm,
+    // 0.263 / 0.26 mm for −1 mm where the cap stops it, 0.096 / 0.093 mm for −4 mm).
+    for (edge, bound) in [(0.0, 0.1), (-1.0, 0.3), (-4.0, 0.1)] {
+        let a = AnatomyParams {
+            upper_incisor_edge_mm: edge,
+            ..AnatomyParams::default()
+        };
+        for level in [MeshLevel::Coarse, MeshLevel::Default] {
+            let face = build_face_part(&a, level, false).expect("valid anatomy");
             let o = audit(&face).check(&face.mesh.nodes);
             eprintln!(
-                "{level:?}: lips in the teeth at rest {:.3} mm",
-                o.lip_teeth_mm
+                "upperIncisorEdge {edge} mm, {level:?}: {:.3} mm at rest; {} nodes lifted, by at most {:.3} mm; min scaled Jacobian {:.3}",
+                o.lip_teeth_mm,
+                face.report.lifted_nodes,
+                face.report.max_lift_mm,
+                face.report.min_scaled_jacobian
             );
-            assert!(o.lip_lip_mm < 1e-6, "{level:?}: {o:?}");
-            o.lip_teeth_mm
-        })
-        .collect();
-    for (d, bound) in depths.iter().zip([0.35, 0.1, 0.1, 0.1]) {
-        assert!(d < &bound, "{depths:?}");
+            assert!(o.lip_teeth_mm < bound, "edge {edge}, {level:?}: {o:?}");
+            assert!(face.report.max_lift_mm <= 0.5 + 1e-9, "{:?}", face.report);
+            assert!(o.lip_lip_mm < 1e-6, "edge {edge}, {level:?}: {o:?}");
+        }
     }
 }
 

@@ -27,7 +27,7 @@ use crate::anatomy::{
     AnatomyError, AnatomyParams, LOWER_INCISAL_RADIUS_MM, TEETH_TRANSITION_MM, transition_ramp,
 };
 use crate::config::MeshLevel;
-use crate::contact::TeethProfile;
+use crate::contact::{LatticeRule, TeethProfile};
 use crate::mesh::HexMesh;
 use crate::scene::{Layer, LipHalf, OoSet};
 use std::collections::HashMap;
@@ -162,7 +162,8 @@ pub const MIN_SCALED_JACOBIAN: f64 = 0.02;
 /// that line in the section, not every face between nodes; with the deep surface standing off
 /// the teeth by the arch's sag ([`Geometry::arch_sag`]) what the faces cut at rest is the
 /// audit's measurement (`tests/penetration_audit.rs`: 0.086 / 0.095 / 0.095 mm on levels 1–3
-/// of the default anatomy, 0.342 mm on level 0).
+/// of the default anatomy, 0.342 mm on level 0). Faces that still cut deeper are lifted off
+/// the teeth ([`lift_faces_off_teeth`]; level 0 then reads 0.093 mm).
 pub const DEEP_CHORD_TOLERANCE_MM: f64 = 0.1;
 
 fn smoothstep(x: f64, a: f64, b: f64) -> f64 {
@@ -242,8 +243,9 @@ fn nearest_line(axis: &[f64], x: f64) -> f64 {
 /// stays on the teeth below the edge and its faces cut in: at level 1, 0.35 mm for
 /// `upperIncisorEdge` 0 and 0.80 mm for −1 (0.11 and 0.53 mm if it is lifted too), against
 /// 0.066 mm on the default anatomy. Lifting it moves the default runs by up to 0.4 mm and
-/// takes two threshold scenarios off their thresholds (`tests/cli.rs`, `tests/half_model.rs`);
-/// left for a session that re-establishes them.
+/// takes two threshold scenarios off their thresholds (`tests/cli.rs`, `tests/half_model.rs`).
+/// Since session 23 [`lift_faces_off_teeth`] takes those faces off the teeth after the fact
+/// (0.058 and 0.067 mm at rest), which leaves the default anatomy's levels 1–3 unchanged.
 fn edge_row(vs: &[f64], j0: usize, e: f64) -> Option<(usize, f64)> {
     let j = (1..vs.len() - 1)
         .filter(|&j| j != j0)
@@ -465,6 +467,111 @@ impl Geometry {
     }
 }
 
+/// Takes the deep faces of the rest mesh off the teeth where they cut in deeper than the
+/// penetration tolerance: each of the `sliding` quads that cuts the jaw-at-rest `teeth` deeper
+/// than [`DEEP_CHORD_TOLERANCE_MM`] anywhere on the penetration audit's probes (twice the
+/// contact lattice's divisions, [`LatticeRule`]) asks its four nodes to move off by the depth
+/// less 90 % of the tolerance; each node moves by the most any of its faces asks, radially off
+/// the arch's axis, with its coincident copies, and by at most [`LIFT_CAP_MM`] in all. Up to
+/// ten passes, until no face cuts deeper.
+///
+/// The analytic placement ([`Geometry::mapped`]) keeps the faces within the tolerance where the
+/// columns are dense enough (levels 1–3 of the default anatomy: 0.086 / 0.095 / 0.095 mm, and
+/// no node moves). On level 0's 3.7 mm columns the edge row rises onto the incisal edge
+/// ([`Geometry::lateral`]) within one column interval at each mouth corner, and the face
+/// there crosses the crest diagonally: 0.342 mm deep at rest before this lift, 0.093 mm after
+/// (14 nodes, at most 0.27 mm; session 23).
+fn lift_faces_off_teeth(
+    nodes: &mut [Vec3],
+    sliding: &[[usize; 4]],
+    teeth: &TeethProfile,
+    lower_teeth: &TeethProfile,
+) {
+    let tolerance = DEEP_CHORD_TOLERANCE_MM * 1e-3;
+    let target = 0.9 * tolerance;
+    let rule = LatticeRule::for_teeth(&[*teeth, *lower_teeth]);
+    // Coincident nodes (the slit's upper and lower copies) move together, so that the lips
+    // neither part nor cross at rest.
+    let mut group: HashMap<[i64; 3], Vec<usize>> = HashMap::new();
+    for n in sliding.iter().flatten() {
+        let key = nodes[*n].map(|c| (c * 1e9).round() as i64);
+        let members = group.entry([key[0], key[1], key[2]]).or_default();
+        if !members.contains(n) {
+            members.push(*n);
+        }
+    }
+    let mut lifted: HashMap<usize, f64> = HashMap::new();
+    for _ in 0..10 {
+        // How far each node must come off: the most any of its faces asks for.
+        let mut lift: HashMap<usize, f64> = HashMap::new();
+        for q in sliding {
+            let (ns, nt) = rule.divisions(nodes, q);
+            let (ns, nt) = (2 * ns, 2 * nt);
+            let mut depth = 0.0f64;
+            for i in 0..=ns {
+                for j in 0..=nt {
+                    let (s, t) = (i as f64 / ns as f64, j as f64 / nt as f64);
+                    let p = nodes[q[0]] * ((1.0 - s) * (1.0 - t))
+                        + nodes[q[1]] * (s * (1.0 - t))
+                        + nodes[q[2]] * (s * t)
+                        + nodes[q[3]] * ((1.0 - s) * t);
+                    let (g, n, _) = teeth.gap(&p);
+                    depth = depth.max(-g / n.norm().max(1e-12));
+                }
+            }
+            if depth <= tolerance {
+                continue;
+            }
+            for &n in q {
+                let e = lift.entry(n).or_insert(0.0);
+                *e = e.max(depth - target);
+            }
+        }
+        if lift.is_empty() {
+            break;
+        }
+        // Each node radially off the arch's axis, horizontally (so the mirror images of a
+        // symmetric mesh move alike, and no row is pushed onto its neighbour across the
+        // incisal crest, where the teeth's normal is nearly vertical), with its coincident
+        // copies, and by at most LIFT_CAP_MM in all.
+        let mut moves: Vec<(usize, f64)> = Vec::new();
+        for members in group.values() {
+            let d = members
+                .iter()
+                .filter_map(|n| lift.get(n))
+                .copied()
+                .fold(0.0, f64::max);
+            if d > 0.0 {
+                moves.extend(members.iter().map(|&n| (n, d)));
+            }
+        }
+        let mut any = false;
+        for (n, d) in moves {
+            let done = lifted.entry(n).or_insert(0.0);
+            // Rounded to the nanometre: a face and its mirror image sample the teeth in a
+            // different corner order, and their depths may differ in the last bit; rounded,
+            // mirror nodes move alike to the bit (`tests/half_model.rs` pairs them by position).
+            let d = ((d * 1e9).round() * 1e-9).min(LIFT_CAP_MM * 1e-3 - *done);
+            if d <= 0.0 {
+                continue;
+            }
+            let p = nodes[n];
+            let radial = Vec3::new(p.x, 0.0, p.z + teeth.arch_radius).normalize();
+            nodes[n] += radial * d;
+            *done += d;
+            any = true;
+        }
+        if !any {
+            break;
+        }
+    }
+}
+
+/// The most [`lift_faces_off_teeth`] moves a node (mm): a quarter of the thinnest deep layer
+/// the anatomy allows (the tissue is at least 6 mm, so 2 mm per layer), so that no element is
+/// folded by it; the faces of anatomies that would need more stay as deep as that leaves them.
+const LIFT_CAP_MM: f64 = 0.5;
+
 /// Builds the face model at a mesh level. Validates the anatomy first.
 pub fn build_face(anatomy: &AnatomyParams, level: MeshLevel) -> Result<FaceModel, AnatomyError> {
     build_face_part(anatomy, level, false)
@@ -480,15 +587,17 @@ pub fn build_face_part(
     half: bool,
 ) -> Result<FaceModel, AnatomyError> {
     anatomy.validate()?;
-    build_validated(anatomy, level, half)
+    build_validated(anatomy, level, half, true)
 }
 
 /// [`build_face_part`] after the anatomy's own checks: refuses only a mesh below the quality
-/// floor [`MIN_SCALED_JACOBIAN`].
+/// floor [`MIN_SCALED_JACOBIAN`]. Without `lift` the deep faces stay where the analytic
+/// placement put them ([`lift_faces_off_teeth`] is skipped; the unit tests of that placement).
 fn build_validated(
     anatomy: &AnatomyParams,
     level: MeshLevel,
     half: bool,
+    lift: bool,
 ) -> Result<FaceModel, AnatomyError> {
     let a = *anatomy;
     let spec = LevelSpec::of(level);
@@ -798,6 +907,28 @@ fn build_validated(
     nodes.push(lower_incisor + Vec3::new(0.0, 0.0, -0.04));
     node_role.extend([NodeRole::Mandible, NodeRole::Mandible]);
 
+    // The deep faces that still cut the teeth at rest beyond the tolerance come off them.
+    let sliding: Vec<[usize; 4]> = {
+        let mut free = vec![false; nodes.len()];
+        for &n in &deep_free_nodes {
+            free[n] = true;
+        }
+        boundary_quads
+            .iter()
+            .filter(|q| q.iter().all(|&n| free[n]))
+            .copied()
+            .collect()
+    };
+    let rest = nodes.clone();
+    if lift {
+        lift_faces_off_teeth(&mut nodes, &sliding, &teeth, &lower_teeth);
+    }
+    let lifts: Vec<f64> = rest
+        .iter()
+        .zip(&nodes)
+        .map(|(a, b)| (b - a).norm())
+        .collect();
+
     // Tributary areas on contact surfaces.
     let mut node_area = vec![0.0; nodes.len()];
     for s in [&upper_margin, &lower_margin] {
@@ -828,7 +959,11 @@ fn build_validated(
         elements,
         ..Default::default()
     };
-    let report = MeshReport::of(&mesh, face_nodes);
+    let report = MeshReport {
+        lifted_nodes: lifts.iter().filter(|&&d| d > 0.0).count(),
+        max_lift_mm: lifts.iter().copied().fold(0.0, f64::max) * 1e3,
+        ..MeshReport::of(&mesh, face_nodes)
+    };
     // The anatomy's checks name the parameter behind each known way to break the mesh; this
     // floor catches any combination they miss, so that no inverted or degenerate element is
     // ever handed to the solver.
@@ -977,7 +1112,7 @@ mod tests {
         };
         assert_eq!(a.validate().unwrap_err().parameter, "upperAlveolarSetback");
         for half in [false, true] {
-            let e = build_validated(&a, MeshLevel::Coarse, half).unwrap_err();
+            let e = build_validated(&a, MeshLevel::Coarse, half, true).unwrap_err();
             assert_eq!(e.parameter, "");
             assert!(e.value < 0.0, "{e}");
             assert!(e.to_string().starts_with("the anatomy is invalid"), "{e}");
@@ -1102,9 +1237,11 @@ mod tests {
             margin_teeth_gap_mm: 3.0,
             ..straight
         };
+        // The analytic placement alone: both anatomies' deep faces cut the teeth deeper than
+        // the tolerance somewhere, and the lift would move their nodes ([`lift_faces_off_teeth`]).
         let (f0, f1) = (
-            build_face(&straight, MeshLevel::Coarse).unwrap(),
-            build_face(&bowed, MeshLevel::Coarse).unwrap(),
+            build_validated(&straight, MeshLevel::Coarse, false, false).unwrap(),
+            build_validated(&bowed, MeshLevel::Coarse, false, false).unwrap(),
         );
         assert_eq!(f0.mesh.nodes.len(), f1.mesh.nodes.len());
         assert!(f1.report.min_scaled_jacobian > 0.2);

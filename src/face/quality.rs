@@ -46,6 +46,11 @@ pub struct MeshReport {
     pub worst_element: usize,
     /// Median edge length (mm).
     pub median_edge_mm: f64,
+    /// Deep nodes the generator moved off the teeth so that no deep face cuts them at rest by
+    /// more than the penetration tolerance (`lift_faces_off_teeth` in the generator).
+    pub lifted_nodes: usize,
+    /// The largest of those moves (mm).
+    pub max_lift_mm: f64,
 }
 
 impl MeshReport {
@@ -87,6 +92,8 @@ impl MeshReport {
             min_scaled_jacobian: min_sj,
             worst_element,
             median_edge_mm: edges.get(edges.len() / 2).copied().unwrap_or(0.0),
+            lifted_nodes: 0,
+            max_lift_mm: 0.0,
         }
     }
 }

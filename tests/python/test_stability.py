@@ -371,8 +371,10 @@ def test_local_error_control_carries_the_fast_ramp(fmu):
     bound. Since session 17 (the interior lip-lip contact) the uncontrolled run completes too,
     but only by accepting steps 0.57 mm off (final Pu 5.31 against the controlled 5.48 mm, A
     17.3 against 19.0 mm²); on session 18's mesh (the node row on the incisal edge) 0.52 mm off,
-    Pu 5.58 against 5.83 mm, A 18.6 against 20.7 mm². The control is what keeps the run
-    accurate."""
+    Pu 5.58 against 5.83 mm, A 18.6 against 20.7 mm². On session 23's level 0 (the deep faces
+    at the mouth corners lifted off the teeth by up to 0.27 mm) the uncontrolled run is flagged
+    implausible: an element reaches |J − 1| = 0.372 at 65 ms. The control is what keeps the
+    run accurate."""
     case = dict(rs.cases(fmu.vars)["anatomy=default (short ramp)"])
     bound = float(fmu.vars["solver.maxStepError"].start)
     assert bound == 0.2, bound
@@ -382,9 +384,10 @@ def test_local_error_control_carries_the_fast_ramp(fmu):
     assert controlled["substeps"] > 0, "the scenario no longer needs the control"
     off = rs.child({"fmu_dir": str(fmu.dir), "level": 0,
                     "case": dict(case, params={**case["params"], "solver.maxStepError": 1e9})})
-    assert off["outcome"] in ("OK", "Discard (clean)"), f"{off['outcome']}: {off['detail']}"
+    assert off["outcome"] in ("OK", "OK (implausible)", "Discard (clean)"), \
+        f"{off['outcome']}: {off['detail']}"
     # Without the control inaccurate steps are accepted (measured 0.52 mm).
     assert off["max_step_error_mm"] > 2 * bound, off["max_step_error_mm"]
-    if off["outcome"] == "OK":
+    if off["outcome"].startswith("OK"):
         moved = abs(off["final"]["Pu"] - controlled["final"]["Pu"])
         assert moved > 0.05, f"the uncontrolled run ends within {moved} mm of the controlled one"

@@ -54,9 +54,9 @@ def test_the_audit_outputs_follow_a_restored_state(fmu):
     with Instance(fmu) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0})
         st, at_rest = inst.get_real(audit)
-        # At rest nothing overlaps beyond the rest chords, which dip 0.342 mm into the teeth at
+        # At rest nothing overlaps beyond the rest chords, which dip 0.086 mm into the teeth at
         # level 0 (tests/penetration_audit.rs).
-        assert st == OK and at_rest[:2] == [0.0, 0.0] and 0.3 < at_rest[2] < 0.4, at_rest
+        assert st == OK and at_rest[:2] == [0.0, 0.0] and 0.05 < at_rest[2] < 0.1, at_rest
         drive(inst, INPUTS, 0.0, N0 - 1)
         t = (N0 - 1) * H
         names = sorted(INPUTS)
