@@ -13,6 +13,7 @@ use crate::contact::{
 use crate::face::{FaceModel, NodeRole, build_face_part};
 use crate::fem::{
     ElementMaterial, ElementMuscle, ForceContributor, Model, ModelSpec, ModelState, NodeConstraint,
+    SavedFactor,
 };
 use crate::jaw::Mandible;
 use crate::metrics::{LipMetrics, LipMetricsCalculator};
@@ -106,14 +107,19 @@ pub struct SimState {
     pub oo_activation: [f64; 24],
     /// Jaw muscle activations in [`JawMuscle::ALL`] order.
     pub jaw_activation: [f64; 9],
+    /// The factorisation the next solve would reuse (only with
+    /// [`crate::config::SolverSettings::reuse_iterations`] > 0; [`crate::fem::ModelState::factor`]).
+    pub factor: Option<SavedFactor>,
 }
 
 const STATE_MAGIC: &[u8; 8] = b"LIPJAWS1";
 
 impl SimState {
-    /// Serialises to bytes (little-endian f64s behind a magic header and a length).
+    /// Serialises to bytes (little-endian f64s behind a magic header and a length), then, when
+    /// the state keeps a factorisation, its step size and values behind their length.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let mut out = Vec::with_capacity(8 + 8 + 8 * (1 + 24 + 9 + self.values.len()));
+        let factor_len = self.factor.as_ref().map_or(0, |f| 2 + f.l_values.len());
+        let mut out = Vec::with_capacity(8 + 8 + 8 * (1 + 24 + 9 + self.values.len() + factor_len));
         out.extend_from_slice(STATE_MAGIC);
         out.extend_from_slice(&(self.values.len() as u64).to_le_bytes());
         out.extend_from_slice(&self.time.to_le_bytes());
@@ -124,6 +130,13 @@ impl SimState {
             .chain(&self.values)
         {
             out.extend_from_slice(&v.to_le_bytes());
+        }
+        if let Some(f) = &self.factor {
+            out.extend_from_slice(&(f.l_values.len() as u64).to_le_bytes());
+            out.extend_from_slice(&f.step.to_le_bytes());
+            for v in &f.l_values {
+                out.extend_from_slice(&v.to_le_bytes());
+            }
         }
         out
     }
@@ -138,13 +151,40 @@ impl SimState {
             .checked_mul(8)
             .and_then(|b| b.checked_add(16 + 8 * (1 + 24 + 9)))
             .ok_or("state length overflows")?;
-        if bytes.len() != expected {
+        if bytes.len() < expected {
             return Err(format!(
                 "state has {} bytes, expected {expected}",
                 bytes.len()
             ));
         }
-        let mut it = bytes[16..]
+        let factor = match &bytes[expected..] {
+            [] => None,
+            tail if tail.len() >= 16 => {
+                let m = u64::from_le_bytes(tail[..8].try_into().unwrap()) as usize;
+                if m.checked_mul(8).and_then(|b| b.checked_add(16)) != Some(tail.len()) {
+                    return Err(format!(
+                        "state has {} bytes, expected {expected} and a factorisation",
+                        bytes.len()
+                    ));
+                }
+                let mut f = tail[8..]
+                    .chunks_exact(8)
+                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()));
+                let step = f.next().unwrap();
+                let l_values: Vec<f64> = f.collect();
+                if !step.is_finite() || l_values.iter().any(|v| !v.is_finite()) {
+                    return Err("state holds a non-finite factorisation".into());
+                }
+                Some(SavedFactor { l_values, step })
+            }
+            _ => {
+                return Err(format!(
+                    "state has {} bytes, expected {expected}",
+                    bytes.len()
+                ));
+            }
+        };
+        let mut it = bytes[16..expected]
             .chunks_exact(8)
             .map(|c| f64::from_le_bytes(c.try_into().unwrap()));
         let time = it.next().unwrap();
@@ -165,6 +205,7 @@ impl SimState {
             values,
             oo_activation: oo,
             jaw_activation: jaw,
+            factor,
         })
     }
 }
@@ -896,16 +937,15 @@ impl Simulation {
     }
 
     /// Makes the next linear solve factorise anew instead of reusing an older factorisation
-    /// (see [`crate::config::SolverSettings::reuse_iterations`]). Call it when saving a state that
-    /// will be restored and continued, so that the continuation repeats this one bit for bit
-    /// ([`Simulation::restore_state`] does the same).
+    /// (see [`crate::config::SolverSettings::reuse_iterations`]).
     pub fn forget_factorization(&mut self) {
         self.built.model.invalidate_factorization();
     }
 
-    /// A restorable copy of the state. With factorisation reuse on, call
-    /// [`Simulation::forget_factorization`] first if the run continued from here must equal the
-    /// run continued from the restored state bit for bit.
+    /// A restorable copy of the state. With factorisation reuse on it keeps the factorisation
+    /// the next solve would reuse ([`SimState::factor`]), so that saving leaves the run as it is
+    /// and the run continued from the restored state repeats the run continued from here bit
+    /// for bit.
     pub fn save_state(&self) -> SimState {
         let s = self.built.model.save_state();
         let mut values = Vec::new();
@@ -926,6 +966,7 @@ impl Simulation {
             values,
             oo_activation: self.oo_activation,
             jaw_activation: self.jaw_activation,
+            factor: s.factor,
         }
     }
 
@@ -976,6 +1017,7 @@ impl Simulation {
             activations,
             contributors,
             volume_multipliers,
+            factor: st.factor.clone(),
         };
         self.built.model.restore_state(&s)?;
         self.oo_activation = st.oo_activation;

@@ -29,6 +29,15 @@ fn coarse(reuse_iterations: usize) -> SimulationConfig {
     c
 }
 
+/// The case's scene on the coarse level at 5 ms steps, with `reuse_iterations`.
+fn simulation(case: &Case, reuse_iterations: usize) -> Simulation {
+    Simulation::new(SimulationConfig {
+        scene: case.scene,
+        ..coarse(reuse_iterations)
+    })
+    .unwrap()
+}
+
 #[test]
 fn reuse_changes_the_run_by_far_less_than_its_precision_and_factorises_less() {
     let case = u3l2();
@@ -85,23 +94,77 @@ fn drive(sim: &mut Simulation, case: &Case, t0: f64, n: usize) -> Vec<[u64; 5]> 
 #[test]
 fn a_run_continued_from_a_saved_state_repeats_bit_for_bit_with_reuse() {
     let case = u3l2();
-    let cfg = SimulationConfig {
-        scene: case.scene,
-        ..coarse(10)
-    };
-    let mut sim = Simulation::new(cfg).unwrap();
+    let mut sim = simulation(&case, 10);
     drive(&mut sim, &case, 0.0, 10);
-    // As fmi2GetFMUstate does: forget the factorisation, then save.
-    sim.forget_factorization();
+    // The state keeps the factorisation the next solve reuses.
     let saved = sim.save_state();
+    assert!(
+        saved.factor.is_some(),
+        "no factorisation to keep: the test shows nothing"
+    );
     let t1 = sim.time();
     let reused_before = sim.counters().reused_solves;
     let first = drive(&mut sim, &case, t1, 10);
     assert!(
-        sim.counters().reused_solves > reused_before,
+        sim.counters().reused_solves > reused_before + 1,
         "the continuation reused no factorisation, so the test shows nothing"
     );
+    let reused_first = sim.counters().reused_solves - reused_before;
     sim.restore_state(&saved).unwrap();
+    let before = sim.counters().reused_solves;
     let second = drive(&mut sim, &case, t1, 10);
     assert_eq!(first, second);
+    // The restored run reused the same factorisations, its first solve included.
+    assert_eq!(sim.counters().reused_solves - before, reused_first);
+    // Through bytes, into a freshly built simulation: the same again.
+    let bytes = saved.to_bytes();
+    let parsed = lipjaw::simulation::SimState::from_bytes(&bytes).unwrap();
+    assert_eq!(parsed.factor, saved.factor);
+    let mut other = simulation(&case, 10);
+    other.restore_state(&parsed).unwrap();
+    assert_eq!(drive(&mut other, &case, t1, 10), first);
+}
+
+#[test]
+fn saving_the_state_leaves_a_run_with_reuse_unchanged() {
+    // A master that saves the state at every communication point (to roll back) must get the
+    // run of one that never saves; until session 22 saving made the next solve factorise.
+    let case = u3l2();
+    let mut plain = simulation(&case, 10);
+    let mut saving = simulation(&case, 10);
+    let a = drive(&mut plain, &case, 0.0, 20);
+    let b: Vec<[u64; 5]> = (0..20)
+        .flat_map(|k| {
+            let saved = saving.save_state();
+            std::hint::black_box(&saved);
+            drive(&mut saving, &case, k as f64 * STEP, 1)
+        })
+        .collect();
+    assert_eq!(a, b);
+    assert!(plain.counters().reused_solves > 0);
+    assert_eq!(
+        plain.counters().reused_solves,
+        saving.counters().reused_solves
+    );
+    // Without reuse the state keeps no factorisation (it would only cost memory).
+    let direct = simulation(&case, 0);
+    assert!(direct.save_state().factor.is_none());
+}
+
+#[test]
+fn a_state_with_a_factorisation_of_another_pattern_is_refused() {
+    let case = u3l2();
+    let mut sim = simulation(&case, 10);
+    drive(&mut sim, &case, 0.0, 4);
+    let mut st = sim.save_state();
+    let before = sim.save_state();
+    let f = st.factor.as_mut().expect("a factorisation to keep");
+    f.l_values.pop();
+    let e = sim.restore_state(&st).unwrap_err();
+    assert!(e.contains("factorisation"), "{e}");
+    // Nothing changed.
+    assert_eq!(sim.save_state().values, before.values);
+    // Truncated bytes are refused by the parser.
+    let bytes = before.to_bytes();
+    assert!(lipjaw::simulation::SimState::from_bytes(&bytes[..bytes.len() - 8]).is_err());
 }

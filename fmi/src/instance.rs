@@ -803,16 +803,14 @@ impl Instance {
         self.error(&format!("{}: not supported: {why}", call.name()))
     }
 
-    /// `fmi2GetFMUstate`. The simulation's next solve factorises anew (as after a restore), so
+    /// `fmi2GetFMUstate`. It changes nothing: with factorisation reuse on, the state keeps the
+    /// factorisation the next solve would reuse ([`lipjaw::simulation::SimState::factor`]), so
     /// that continuing from here and continuing from the restored state run bit for bit alike.
-    pub fn get_fmu_state(&mut self) -> FmuState {
+    pub fn get_fmu_state(&self) -> FmuState {
         let has_sim = matches!(
             self.state,
             State::StepComplete | State::StepFailed | State::Terminated | State::Error
         );
-        if has_sim && let Some(sim) = self.sim.as_mut() {
-            sim.forget_factorization();
-        }
         FmuState {
             state: self.state,
             time: self.time,
@@ -1181,7 +1179,7 @@ mod tests {
 
     #[test]
     fn deserialize_refuses_states_this_binary_cannot_have_written() {
-        let (mut i, _) = instance();
+        let (i, _) = instance();
         let state = i.get_fmu_state();
         let bytes = i.serialize(&state);
         assert!(i.deserialize(&bytes).is_ok());

@@ -1312,7 +1312,7 @@ fn param_info(p: Parameter) -> ParamInfo {
             None,
             Some(0.0),
             Some(1000.0),
-            "Conjugate-gradient iterations preconditioned with the last factorisation before factorising anew (0: factorise at every solve); fmi2GetFMUstate and fmi2SetFMUstate make the next solve factorise",
+            "Conjugate-gradient iterations preconditioned with the last factorisation before factorising anew (0: factorise at every solve); fmi2GetFMUstate keeps the factorisation with the state, so saving leaves the run unchanged and a restored state continues alike",
         ),
         Parameter::ReuseTolerance => dimless(
             "solver.reuseTolerance",

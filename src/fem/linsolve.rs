@@ -283,6 +283,35 @@ impl SymmetricSolver {
         self.refactor_next = true;
     }
 
+    /// A copy of the factorisation that [`SymmetricSolver::solve_reused`] would precondition
+    /// with, when there is one (a Cholesky factor not declined for the next solve): the factor's
+    /// values, which with the symbolic structure of this pattern are the whole factorisation.
+    pub fn reusable_factor(&self) -> Option<Vec<f64>> {
+        (self.kind == Some(FactorKind::Llt) && !self.refactor_next).then(|| self.l_values.clone())
+    }
+
+    /// How many values this pattern's factor holds.
+    pub fn factor_len(&self) -> usize {
+        self.l_values.len()
+    }
+
+    /// Makes `l_values` (from [`SymmetricSolver::reusable_factor`] of a solver with this
+    /// pattern) the factorisation the next reused solve preconditions with. Refused, with
+    /// nothing changed, when the length does not match this pattern's factor.
+    pub fn restore_factor(&mut self, l_values: &[f64]) -> Result<(), LinearSolveError> {
+        if l_values.len() != self.l_values.len() {
+            return Err(LinearSolveError::Symbolic(format!(
+                "a saved factor of {} values for a pattern whose factor has {}",
+                l_values.len(),
+                self.l_values.len()
+            )));
+        }
+        self.l_values.copy_from_slice(l_values);
+        self.kind = Some(FactorKind::Llt);
+        self.refactor_next = false;
+        Ok(())
+    }
+
     /// y = A x in the permuted order, A symmetric from the stored triangle.
     fn permuted_product(&self, x: &[f64], y: &mut [f64]) {
         y.iter_mut().for_each(|v| *v = 0.0);

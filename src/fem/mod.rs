@@ -12,6 +12,6 @@ pub mod spectral;
 pub use error::{ModelError, RejectionCause, StepError};
 pub use model::{
     ElementMaterial, ElementMuscle, Model, ModelSpec, ModelState, NodeConstraint, Regime,
-    StepReport,
+    SavedFactor, StepReport,
 };
 pub mod bench_cube;

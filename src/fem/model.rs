@@ -233,6 +233,21 @@ pub struct ModelState {
     /// Per-element pressure multipliers of the augmented-Lagrangian volume constraint (Pa; all
     /// zero unless `SolverSettings::volume_augmentations` > 0).
     pub volume_multipliers: Vec<f64>,
+    /// With `SolverSettings::reuse_iterations` > 0, the factorisation the next solve would
+    /// reuse ([`SavedFactor`]), so that a run continued from the restored state repeats the run
+    /// continued from the saved one and saving changes nothing. `None` without reuse, or when
+    /// the next solve factorises anyway.
+    pub factor: Option<SavedFactor>,
+}
+
+/// A Cholesky factorisation kept with a state ([`ModelState::factor`]).
+#[derive(Debug, Clone, PartialEq)]
+pub struct SavedFactor {
+    /// The factor's values (the pattern's symbolic structure gives the rest).
+    pub l_values: Vec<f64>,
+    /// The step size (s) the factorised matrix was assembled for: a solve of another step size
+    /// factorises.
+    pub step: f64,
 }
 
 /// What one step or static solve did.
@@ -1036,6 +1051,14 @@ impl Model {
             activations: self.activations.clone(),
             contributors: self.contributors.iter().map(|c| c.state()).collect(),
             volume_multipliers: self.volume_multipliers.clone(),
+            factor: if self.settings.reuse_iterations > 0 {
+                self.solver.reusable_factor().map(|l_values| SavedFactor {
+                    l_values,
+                    step: self.factor_h,
+                })
+            } else {
+                None
+            },
         }
     }
 
@@ -1052,6 +1075,11 @@ impl Model {
         {
             return Err("state does not match this model's dimensions".into());
         }
+        if let Some(f) = &s.factor
+            && f.l_values.len() != self.solver.factor_len()
+        {
+            return Err("the state's factorisation does not match this model's pattern".into());
+        }
         self.time = s.time;
         self.x.copy_from_slice(&s.positions);
         self.x_n.copy_from_slice(&s.positions);
@@ -1067,8 +1095,15 @@ impl Model {
             c.set_state(st);
         }
         self.update_attached();
-        // The next solve must not depend on a factorisation from before the restore.
+        // The next solve must not depend on a factorisation from before the restore: it reuses
+        // the state's own, or factorises.
         self.solver.invalidate_reuse();
+        if let Some(f) = &s.factor {
+            self.solver
+                .restore_factor(&f.l_values)
+                .map_err(|e| e.to_string())?;
+            self.factor_h = f.step;
+        }
         Ok(())
     }
 

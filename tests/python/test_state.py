@@ -28,8 +28,8 @@ def reused_solves(inst: Instance) -> int:
 
 @pytest.mark.parametrize("reuse", REUSE, ids=REUSE_IDS)
 def test_get_set_state_continues_bit_for_bit(fmu, reuse):
-    # With solver.reuseIterations > 0 the solves reuse older factorisations; fmi2GetFMUstate and
-    # fmi2SetFMUstate both make the next solve factorise, so the continuations still agree.
+    # With solver.reuseIterations > 0 the solves reuse older factorisations; the state keeps the
+    # factorisation the next solve would reuse, so the continuations agree.
     with Instance(fmu, logging_on=True) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0, "solver.reuseIterations": reuse})
         drive(inst, INPUTS, 0.0, N0)
@@ -44,6 +44,30 @@ def test_get_set_state_continues_bit_for_bit(fmu, reuse):
         assert inst.free_state(s) == OK
     for k, (a, b) in enumerate(zip(first, second)):
         assert same_bits(a, b), f"step {k} after restore differs: {a} vs {b}"
+
+
+@pytest.mark.parametrize("reuse", REUSE, ids=REUSE_IDS)
+def test_saving_the_state_at_every_step_leaves_the_run_unchanged(fmu, reuse):
+    # A master that saves the state at every communication point (to roll back on a rejected
+    # step) must get the run of one that never saves. Until session 22 fmi2GetFMUstate made the
+    # next solve factorise, so with reuse on such a master got another run and no reuse.
+    with Instance(fmu, logging_on=True) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0, "solver.reuseIterations": reuse})
+        plain = drive(inst, INPUTS, 0.0, N0)
+        plain_reused = reused_solves(inst)
+    with Instance(fmu, logging_on=True) as inst:
+        inst.initialize({lx.MESH_LEVEL_PARAM: 0, "solver.reuseIterations": reuse})
+        saving = []
+        for k in range(N0):
+            st, s = inst.get_state()
+            assert st == OK, inst.log_text()
+            saving += drive(inst, INPUTS, k * H, 1)
+            assert inst.free_state(s) == OK
+        saving_reused = reused_solves(inst)
+    assert (plain_reused > 0) == (reuse > 0), plain_reused
+    assert saving_reused == plain_reused
+    for k, (a, b) in enumerate(zip(plain, saving)):
+        assert same_bits(a, b), f"step {k} differs when the state is saved: {a} vs {b}"
 
 
 def test_the_audit_outputs_follow_a_restored_state(fmu):
