@@ -844,7 +844,7 @@ impl Simulation {
                 last_good_time: start_time,
             });
         }
-        let saved = self.built.model.save_state();
+        let saved = self.built.model.save_rollback_state();
         let fail = |sim: &mut Self, reason: String| {
             let last_good_time = sim.time();
             let _ = sim.built.model.restore_state(&saved);
@@ -947,7 +947,17 @@ impl Simulation {
     /// and the run continued from the restored state repeats the run continued from here bit
     /// for bit.
     pub fn save_state(&self) -> SimState {
-        let s = self.built.model.save_state();
+        self.sim_state(self.built.model.save_state())
+    }
+
+    /// [`Simulation::save_state`] without the factorisation
+    /// ([`crate::fem::Model::save_rollback_state`]): a rollback point, after whose restore the
+    /// next solve factorises.
+    pub fn save_rollback_state(&self) -> SimState {
+        self.sim_state(self.built.model.save_rollback_state())
+    }
+
+    fn sim_state(&self, s: ModelState) -> SimState {
         let mut values = Vec::new();
         values.push(s.time);
         for v in s.positions.iter().chain(&s.velocities).chain(&s.prescribed) {
@@ -972,7 +982,7 @@ impl Simulation {
 
     /// Restores a state saved from a simulation with the same configuration.
     pub fn restore_state(&mut self, st: &SimState) -> Result<(), String> {
-        let template = self.built.model.save_state();
+        let template = self.built.model.save_rollback_state();
         let mut it = st.values.iter().copied();
         let mut take = |n: usize| -> Result<Vec<f64>, String> {
             let v: Vec<f64> = it.by_ref().take(n).collect();

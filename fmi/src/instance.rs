@@ -696,7 +696,9 @@ impl Instance {
         let Some(sim) = self.sim.as_mut() else {
             return self.error("fmi2DoStep: no simulation (internal state error)");
         };
-        let before = sim.save_state();
+        // The rollback point of a discarded step (without the reused factorisation, which the
+        // next solve then computes anew).
+        let before = sim.save_rollback_state();
         let result = sim.advance(h);
         let reason = match result {
             Ok(stats) => {

@@ -1039,8 +1039,20 @@ impl Model {
         (v, v0)
     }
 
-    /// A restorable copy of the state (allocates; use between steps, not inside them).
+    /// A restorable copy of the state (allocates; use between steps, not inside them), with the
+    /// factorisation the next solve would reuse ([`ModelState::factor`]).
     pub fn save_state(&self) -> ModelState {
+        self.state_copy(true)
+    }
+
+    /// [`Model::save_state`] without the factorisation: a rollback point, after whose restore
+    /// the next solve factorises (a clone of the factor at every communication step would cost
+    /// 8 bytes per factor entry, 5 MB at level 1, for the rare rollback).
+    pub fn save_rollback_state(&self) -> ModelState {
+        self.state_copy(false)
+    }
+
+    fn state_copy(&self, with_factor: bool) -> ModelState {
         ModelState {
             time: self.time,
             positions: self.x.clone(),
@@ -1051,7 +1063,7 @@ impl Model {
             activations: self.activations.clone(),
             contributors: self.contributors.iter().map(|c| c.state()).collect(),
             volume_multipliers: self.volume_multipliers.clone(),
-            factor: if self.settings.reuse_iterations > 0 {
+            factor: if with_factor && self.settings.reuse_iterations > 0 {
                 self.solver.reusable_factor().map(|l_values| SavedFactor {
                     l_values,
                     step: self.factor_h,
