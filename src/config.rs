@@ -177,14 +177,14 @@ pub struct SolverSettings {
     /// Reuse of the last factorisation: each later solve runs conjugate gradients preconditioned
     /// with it, up to this many iterations (at most [`MAX_REUSE_ITERATIONS`]), before factorising
     /// anew (0, the default: factorise at every solve). A solve that needed more than half the
-    /// limit makes the next one factorise; so do a change of the step size, a restored state and
-    /// [`crate::simulation::Simulation::forget_factorization`]. `fmi2GetFMUstate` calls the
-    /// latter, so that the run continued after it and the run continued from the restored state
-    /// repeat each other bit for bit; a library caller of
-    /// [`crate::simulation::Simulation::save_state`] calls it too for the same guarantee. The
-    /// price: taking a state changes the continuation by up to the tolerance (its next solve
-    /// factorises), and a master that saves a state at every communication step gets no reuse
-    /// on each step's first solve.
+    /// limit makes the next one factorise; so do a change of the step size, a rollback of a
+    /// failed step and [`crate::simulation::Simulation::forget_factorization`]. A saved state
+    /// ([`crate::simulation::Simulation::save_state`], `fmi2GetFMUstate`) keeps the
+    /// factorisation the next solve would reuse, and a restore reuses it, so saving changes
+    /// nothing and the run continued from the restored state repeats the run continued from the
+    /// saved one bit for bit (until session 22 both made the next solve factorise instead, and
+    /// a master that saved at every step got another run and no reuse). The factor is kept
+    /// when this setting is above 0 at the time of saving.
     /// Measured (U3L2, 500 ms, half model, CPU s on one core, `lipjaw reproduce --experiment 2
     /// --case U3L2 --level L --reuse-iterations 10 --reuse-tolerance T`): the conjugate gradients
     /// take 5–7 iterations, and one triangular solve pair costs about 1/11 of a factorisation at

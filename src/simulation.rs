@@ -20,6 +20,7 @@ use crate::metrics::{LipMetrics, LipMetricsCalculator};
 use crate::rigid::{RigidBodyDofs, ScaledBody};
 use crate::scene::{JawMuscle, OoSet};
 use std::fmt;
+use std::sync::Arc;
 
 /// Why a simulation could not be built.
 #[derive(Debug, Clone, PartialEq)]
@@ -109,10 +110,19 @@ pub struct SimState {
     pub jaw_activation: [f64; 9],
     /// The factorisation the next solve would reuse (only with
     /// [`crate::config::SolverSettings::reuse_iterations`] > 0; [`crate::fem::ModelState::factor`]).
-    pub factor: Option<SavedFactor>,
+    pub factor: Option<Arc<SavedFactor>>,
 }
 
 const STATE_MAGIC: &[u8; 8] = b"LIPJAWS1";
+
+/// FNV-1a over the 64-bit words of a serialised factorisation (its step size, then its values).
+fn factor_checksum(step: f64, values: &[f64]) -> u64 {
+    std::iter::once(step)
+        .chain(values.iter().copied())
+        .fold(0xcbf2_9ce4_8422_2325, |h: u64, v| {
+            (h ^ v.to_bits()).wrapping_mul(0x0000_0100_0000_01b3)
+        })
+}
 
 impl SimState {
     /// Serialises to bytes (little-endian f64s behind a magic header and a length), then, when
@@ -134,6 +144,7 @@ impl SimState {
         if let Some(f) = &self.factor {
             out.extend_from_slice(&(f.l_values.len() as u64).to_le_bytes());
             out.extend_from_slice(&f.step.to_le_bytes());
+            out.extend_from_slice(&factor_checksum(f.step, &f.l_values).to_le_bytes());
             for v in &f.l_values {
                 out.extend_from_slice(&v.to_le_bytes());
             }
@@ -146,7 +157,8 @@ impl SimState {
         if bytes.len() < 24 || &bytes[..8] != STATE_MAGIC {
             return Err("not a LipJaw state (bad header)".into());
         }
-        let n = u64::from_le_bytes(bytes[8..16].try_into().unwrap()) as usize;
+        let n = usize::try_from(u64::from_le_bytes(bytes[8..16].try_into().unwrap()))
+            .map_err(|_| "state length overflows")?;
         let expected = n
             .checked_mul(8)
             .and_then(|b| b.checked_add(16 + 8 * (1 + 24 + 9)))
@@ -159,23 +171,30 @@ impl SimState {
         }
         let factor = match &bytes[expected..] {
             [] => None,
-            tail if tail.len() >= 16 => {
-                let m = u64::from_le_bytes(tail[..8].try_into().unwrap()) as usize;
-                if m.checked_mul(8).and_then(|b| b.checked_add(16)) != Some(tail.len()) {
+            tail if tail.len() >= 24 => {
+                let m = usize::try_from(u64::from_le_bytes(tail[..8].try_into().unwrap()))
+                    .map_err(|_| "state length overflows")?;
+                if m.checked_mul(8).and_then(|b| b.checked_add(24)) != Some(tail.len()) {
                     return Err(format!(
                         "state has {} bytes, expected {expected} and a factorisation",
                         bytes.len()
                     ));
                 }
-                let mut f = tail[8..]
+                let step = f64::from_le_bytes(tail[8..16].try_into().unwrap());
+                let sum = u64::from_le_bytes(tail[16..24].try_into().unwrap());
+                let l_values: Vec<f64> = tail[24..]
                     .chunks_exact(8)
-                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()));
-                let step = f.next().unwrap();
-                let l_values: Vec<f64> = f.collect();
+                    .map(|c| f64::from_le_bytes(c.try_into().unwrap()))
+                    .collect();
+                // A factor is a preconditioner: a corrupted one would not be refused by any
+                // check of the physics, it would silently weaken the solves.
+                if factor_checksum(step, &l_values) != sum {
+                    return Err("the state's factorisation fails its checksum".into());
+                }
                 if !step.is_finite() || l_values.iter().any(|v| !v.is_finite()) {
                     return Err("state holds a non-finite factorisation".into());
                 }
-                Some(SavedFactor { l_values, step })
+                Some(Arc::new(SavedFactor { l_values, step }))
             }
             _ => {
                 return Err(format!(

@@ -139,7 +139,9 @@ fn each_parameter_at_its_extremes_builds_or_is_refused() {
         for v in [lo, hi] {
             let mut a = AnatomyParams::default();
             set(&mut a, name, v);
-            for level in [MeshLevel::Coarse, MeshLevel::Default] {
+            // Level 2 too: two elements per layer there, so the deep elements are thinnest
+            // (the lift off the teeth moves no node by more than a quarter of its deep element).
+            for level in [MeshLevel::Coarse, MeshLevel::Default, MeshLevel::Fine] {
                 let d = check(&a, level);
                 if !d.is_empty() {
                     failures.push((format!("{name}={v} at {level:?}"), d));

@@ -126,9 +126,11 @@ fn a_run_continued_from_a_saved_state_repeats_bit_for_bit_with_reuse() {
 }
 
 #[test]
-fn saving_the_state_leaves_a_run_with_reuse_unchanged() {
-    // A master that saves the state at every communication point (to roll back) must get the
-    // run of one that never saves; until session 22 saving made the next solve factorise.
+fn saving_and_restoring_the_state_at_every_step_leaves_a_run_with_reuse_unchanged() {
+    // A master that saves the state at every communication point and rolls back to it must
+    // get the run of one that never saves: the restore reuses the saved factorisation (until
+    // session 22 saving and restoring made the next solve factorise, so such a master got
+    // another run and no reuse).
     let case = u3l2();
     let mut plain = simulation(&case, 10);
     let mut saving = simulation(&case, 10);
@@ -136,7 +138,7 @@ fn saving_the_state_leaves_a_run_with_reuse_unchanged() {
     let b: Vec<[u64; 5]> = (0..20)
         .flat_map(|k| {
             let saved = saving.save_state();
-            std::hint::black_box(&saved);
+            saving.restore_state(&saved).unwrap();
             drive(&mut saving, &case, k as f64 * STEP, 1)
         })
         .collect();
@@ -158,13 +160,20 @@ fn a_state_with_a_factorisation_of_another_pattern_is_refused() {
     drive(&mut sim, &case, 0.0, 4);
     let mut st = sim.save_state();
     let before = sim.save_state();
-    let f = st.factor.as_mut().expect("a factorisation to keep");
+    let mut f = (**st.factor.as_ref().expect("a factorisation to keep")).clone();
     f.l_values.pop();
+    st.factor = Some(std::sync::Arc::new(f));
     let e = sim.restore_state(&st).unwrap_err();
     assert!(e.contains("factorisation"), "{e}");
     // Nothing changed.
     assert_eq!(sim.save_state().values, before.values);
-    // Truncated bytes are refused by the parser.
+    // Truncated or corrupted bytes are refused by the parser.
     let bytes = before.to_bytes();
     assert!(lipjaw::simulation::SimState::from_bytes(&bytes[..bytes.len() - 8]).is_err());
+    let mut flipped = bytes.clone();
+    let last = flipped.len() - 3;
+    flipped[last] ^= 0x10;
+    let e = lipjaw::simulation::SimState::from_bytes(&flipped).unwrap_err();
+    assert!(e.contains("checksum"), "{e}");
+    assert!(lipjaw::simulation::SimState::from_bytes(&bytes).is_ok());
 }

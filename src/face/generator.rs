@@ -245,7 +245,8 @@ fn nearest_line(axis: &[f64], x: f64) -> f64 {
 /// 0.066 mm on the default anatomy. Lifting it moves the default runs by up to 0.4 mm and
 /// takes two threshold scenarios off their thresholds (`tests/cli.rs`, `tests/half_model.rs`).
 /// Since session 23 [`lift_faces_off_teeth`] takes those faces off the teeth after the fact
-/// (0.058 and 0.067 mm at rest), which leaves the default anatomy's levels 1–3 unchanged.
+/// (0.095 mm at rest for 0; 0.263 mm for −1, where its cap stops it), which leaves the default
+/// anatomy's levels 1–3 unchanged.
 fn edge_row(vs: &[f64], j0: usize, e: f64) -> Option<(usize, f64)> {
     let j = (1..vs.len() - 1)
         .filter(|&j| j != j0)
@@ -472,8 +473,11 @@ impl Geometry {
 /// than [`DEEP_CHORD_TOLERANCE_MM`] anywhere on the penetration audit's probes (twice the
 /// contact lattice's divisions, [`LatticeRule`]) asks its four nodes to move off by the depth
 /// less 90 % of the tolerance; each node moves by the most any of its faces asks, radially off
-/// the arch's axis, with its coincident copies, and by at most [`LIFT_CAP_MM`] in all. Up to
-/// ten passes, until no face cuts deeper.
+/// the arch's axis, with its coincident copies, and by at most its `cap` (m; [`LIFT_CAP_MM`]
+/// and a quarter of its deep element) in all. Up to ten passes, until no face cuts deeper.
+/// The profile is the jaw-at-rest one (the upper incisors and, below their ramp's foot, the
+/// lower incisors' labial face as one surface), which at rest is where the dynamic jaw's two
+/// surfaces lie too; `lower_teeth` only sets the lattice's spacing, as in the contact.
 ///
 /// The analytic placement ([`Geometry::mapped`]) keeps the faces within the tolerance where the
 /// columns are dense enough (levels 1–3 of the default anatomy: 0.086 / 0.095 / 0.095 mm, and
@@ -484,6 +488,7 @@ impl Geometry {
 fn lift_faces_off_teeth(
     nodes: &mut [Vec3],
     sliding: &[[usize; 4]],
+    cap: &[f64],
     teeth: &TeethProfile,
     lower_teeth: &TeethProfile,
 ) {
@@ -533,7 +538,7 @@ fn lift_faces_off_teeth(
         // Each node radially off the arch's axis, horizontally (so the mirror images of a
         // symmetric mesh move alike, and no row is pushed onto its neighbour across the
         // incisal crest, where the teeth's normal is nearly vertical), with its coincident
-        // copies, and by at most LIFT_CAP_MM in all.
+        // copies, and by at most its `cap` (m) in all.
         let mut moves: Vec<(usize, f64)> = Vec::new();
         for members in group.values() {
             let d = members
@@ -551,7 +556,7 @@ fn lift_faces_off_teeth(
             // Rounded to the nanometre: a face and its mirror image sample the teeth in a
             // different corner order, and their depths may differ in the last bit; rounded,
             // mirror nodes move alike to the bit (`tests/half_model.rs` pairs them by position).
-            let d = ((d * 1e9).round() * 1e-9).min(LIFT_CAP_MM * 1e-3 - *done);
+            let d = ((d * 1e9).round() * 1e-9).min(cap[n] - *done);
             if d <= 0.0 {
                 continue;
             }
@@ -567,9 +572,12 @@ fn lift_faces_off_teeth(
     }
 }
 
-/// The most [`lift_faces_off_teeth`] moves a node (mm): a quarter of the thinnest deep layer
-/// the anatomy allows (the tissue is at least 6 mm, so 2 mm per layer), so that no element is
-/// folded by it; the faces of anatomies that would need more stay as deep as that leaves them.
+/// The most [`lift_faces_off_teeth`] moves a node (mm); it moves none by more than a quarter of
+/// the node's thinnest deep element through the thickness either (at most 0.83 mm on level 0's
+/// 3.3 mm elements of the default anatomy, 0.41 mm on level 2's). Allowed 1 mm, the lift folded
+/// elements of `overjet` 9 mm and of 73 of the anatomy fuzz test's random anatomies on levels
+/// 0–1, which at 0.5 mm all build (session 23); the faces of anatomies that would need more
+/// stay as deep as that leaves them.
 const LIFT_CAP_MM: f64 = 0.5;
 
 /// Builds the face model at a mesh level. Validates the anatomy first.
@@ -921,7 +929,25 @@ fn build_validated(
     };
     let rest = nodes.clone();
     if lift {
-        lift_faces_off_teeth(&mut nodes, &sliding, &teeth, &lower_teeth);
+        // Each deep node's cap: a quarter of its thinnest element through the thickness (the
+        // element's edge from it to the node above it in the same grid column), at most
+        // LIFT_CAP_MM.
+        let mut cap = vec![LIFT_CAP_MM * 1e-3; nodes.len()];
+        for el in &elements {
+            for &a in el {
+                if param[a].2 != 0.0 {
+                    continue;
+                }
+                let (u, vg, _) = param[a];
+                for &b in el {
+                    let (ub, vb, wb) = param[b];
+                    if ub == u && vb == vg && wb > 0.0 {
+                        cap[a] = cap[a].min(0.25 * (nodes[b] - nodes[a]).norm());
+                    }
+                }
+            }
+        }
+        lift_faces_off_teeth(&mut nodes, &sliding, &cap, &teeth, &lower_teeth);
     }
     let lifts: Vec<f64> = rest
         .iter()

@@ -26,6 +26,7 @@ use crate::mesh::HexMesh;
 use crate::rigid::RigidBodyDofs;
 use crate::simulation::StageCounters;
 use crate::{Mat3, Vec3};
+use std::sync::Arc;
 use std::time::Instant;
 
 /// Sentinel for "no unknown / no slot".
@@ -235,9 +236,11 @@ pub struct ModelState {
     pub volume_multipliers: Vec<f64>,
     /// With `SolverSettings::reuse_iterations` > 0, the factorisation the next solve would
     /// reuse ([`SavedFactor`]), so that a run continued from the restored state repeats the run
-    /// continued from the saved one and saving changes nothing. `None` without reuse, or when
-    /// the next solve factorises anyway.
-    pub factor: Option<SavedFactor>,
+    /// continued from the saved one and saving changes nothing. `None` without reuse (decided
+    /// by the settings when the state is saved: a state saved with reuse off and restored after
+    /// it was switched on makes the next solve factorise), or when the next solve factorises
+    /// anyway. Shared (`Arc`): a restore copies the values into the solver once.
+    pub factor: Option<Arc<SavedFactor>>,
 }
 
 /// A Cholesky factorisation kept with a state ([`ModelState::factor`]).
@@ -1064,9 +1067,11 @@ impl Model {
             contributors: self.contributors.iter().map(|c| c.state()).collect(),
             volume_multipliers: self.volume_multipliers.clone(),
             factor: if with_factor && self.settings.reuse_iterations > 0 {
-                self.solver.reusable_factor().map(|l_values| SavedFactor {
-                    l_values,
-                    step: self.factor_h,
+                self.solver.reusable_factor().map(|l_values| {
+                    Arc::new(SavedFactor {
+                        l_values,
+                        step: self.factor_h,
+                    })
                 })
             } else {
                 None

@@ -47,10 +47,11 @@ def test_get_set_state_continues_bit_for_bit(fmu, reuse):
 
 
 @pytest.mark.parametrize("reuse", REUSE, ids=REUSE_IDS)
-def test_saving_the_state_at_every_step_leaves_the_run_unchanged(fmu, reuse):
-    # A master that saves the state at every communication point (to roll back on a rejected
-    # step) must get the run of one that never saves. Until session 22 fmi2GetFMUstate made the
-    # next solve factorise, so with reuse on such a master got another run and no reuse.
+def test_saving_and_restoring_the_state_at_every_step_leaves_the_run_unchanged(fmu, reuse):
+    # A master that saves the state at every communication point and restores it (as it does
+    # before retrying a rejected step) must get the run of one that never does. Until session 22
+    # fmi2GetFMUstate and fmi2SetFMUstate made the next solve factorise, so with reuse on such
+    # a master got another run and no reuse; now the state keeps the factorisation.
     with Instance(fmu, logging_on=True) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0, "solver.reuseIterations": reuse})
         plain = drive(inst, INPUTS, 0.0, N0)
@@ -61,6 +62,7 @@ def test_saving_the_state_at_every_step_leaves_the_run_unchanged(fmu, reuse):
         for k in range(N0):
             st, s = inst.get_state()
             assert st == OK, inst.log_text()
+            assert inst.set_state(s) == OK, inst.log_text()
             saving += drive(inst, INPUTS, k * H, 1)
             assert inst.free_state(s) == OK
         saving_reused = reused_solves(inst)
@@ -78,7 +80,7 @@ def test_the_audit_outputs_follow_a_restored_state(fmu):
     with Instance(fmu) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0})
         st, at_rest = inst.get_real(audit)
-        # At rest nothing overlaps beyond the rest chords, which dip 0.086 mm into the teeth at
+        # At rest nothing overlaps beyond the rest chords, which dip 0.093 mm into the teeth at
         # level 0 (tests/penetration_audit.rs).
         assert st == OK and at_rest[:2] == [0.0, 0.0] and 0.05 < at_rest[2] < 0.1, at_rest
         drive(inst, INPUTS, 0.0, N0 - 1)
