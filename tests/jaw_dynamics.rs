@@ -524,3 +524,51 @@ fn force_velocity_limits_the_closing_speed() {
         assert!(last.abs() < 0.3, "final opening {last} mm");
     }
 }
+
+/// (h) Closing from wide open with the condyle far down the eminence, the closers at 1.0 shut
+/// the jaw before the condyle is back, and the lower incisors meet the upper ones from in front:
+/// the jaw locks there, pressed onto the upper incisors' labial face (measured in session 23:
+/// condyle 4.98 mm down the path, lower incisors 6.92 mm forward and 1.86 mm up, the posture the
+/// stability report's closer step reaches through the FMU). From a condyle 2 mm down it returns
+/// to occlusion, and so does every such clench without the incisal stop: the closers pull the
+/// condyle back up the eminence, so the lock is between the stops, not a forward pull.
+#[test]
+fn closing_from_a_protruded_open_jaw_locks_on_the_incisal_stop() {
+    let clench = |s0: f64, incisal_stop: bool| {
+        let p = JawParams {
+            incisal_stop,
+            ..JawParams::default()
+        };
+        let mut b = Mandible::new(&AnatomyParams::default(), p);
+        let start = RigidState {
+            t: 0.0,
+            q: vec![s0, 0.2],
+            qdot: vec![0.0, 0.0],
+        };
+        let open = b.opening_mm(&start.q);
+        let acts: Vec<_> = CLOSERS
+            .iter()
+            .map(|&m| (m, Profile::constant(1.0)))
+            .collect();
+        let r = run(&mut b, start, &acts, 0.5);
+        assert!(r.finite);
+        let q = &r.final_state.q;
+        let d = (b.lower_incisor_point(q) - b.lower_incisor_rest()) * 1e3;
+        println!(
+            "closers at 1.0 from s = {:.0} mm, {:.1} mm open, incisal stop {incisal_stop}: \
+             condyle {:.2} mm down the path, lower incisors {:.2} mm forward, {:.2} mm up",
+            s0 * 1e3,
+            open,
+            q[DOF_S] * 1e3,
+            d.z,
+            d.y
+        );
+        (q[DOF_S] * 1e3, d.z)
+    };
+    let (s, fwd) = clench(2e-3, true);
+    assert!(s.abs() < 0.2 && fwd.abs() < 0.2, "{s} mm, {fwd} mm");
+    let (s, fwd) = clench(12e-3, true);
+    assert!(s > 3.0 && fwd > 5.0, "no lock: {s} mm, {fwd} mm");
+    let (s, fwd) = clench(12e-3, false);
+    assert!(s.abs() < 0.2 && fwd.abs() < 0.2, "{s} mm, {fwd} mm");
+}

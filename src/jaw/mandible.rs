@@ -191,7 +191,7 @@ struct IncisalStop {
 }
 
 /// The feature of the upper incisors' section nearest the lower incisors' edge
-/// ([`IncisalStop`]).
+/// (`IncisalStop`).
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum IncisalFace {
     /// The lingual face, which guides a protruding jaw down.
@@ -514,7 +514,7 @@ impl Mandible {
         self.kin(q, &self.bite_point_rest).x.y - self.bite_point_rest.y
     }
     /// Depth (m) of the lower incisors' rounded edge inside the upper incisors' section (the
-    /// incisal stop's penetration, [`IncisalStop`]); negative when clear of them, 0 at rest
+    /// incisal stop's penetration, `IncisalStop`); negative when clear of them, 0 at rest
     /// (the edge touches the lingual face in occlusion).
     pub fn incisal_penetration(&self, q: &[f64]) -> f64 {
         self.incisal_contact(q).0
