@@ -479,6 +479,24 @@ fn the_jaw_opening_is_the_lower_incisors_travel_and_grows_from_occlusion() {
     }
 }
 
+/// The jaw with `p`, released at rest with the condyle `s0` (m) down the path and rotated 0.2
+/// rad open, the closers stepped to 1.0 for `t_end` s: the jaw, its start opening (mm), the run.
+fn clench(p: JawParams, s0: f64, t_end: f64) -> (Mandible, f64, Run) {
+    let mut b = Mandible::new(&AnatomyParams::default(), p);
+    let start = RigidState {
+        t: 0.0,
+        q: vec![s0, 0.2],
+        qdot: vec![0.0, 0.0],
+    };
+    let open = b.opening_mm(&start.q);
+    let acts: Vec<_> = CLOSERS
+        .iter()
+        .map(|&m| (m, Profile::constant(1.0)))
+        .collect();
+    let r = run(&mut b, start, &acts, t_end);
+    (b, open, r)
+}
+
 /// (h) The force–velocity factor limits how fast the closers shut the jaw. Released 19.9 mm
 /// open with the closers stepped to full activation, the jaw alone closes onto its molars; the
 /// lower incisor's peak speed and the molars' deepest penetration at the impact, with the
@@ -490,18 +508,7 @@ fn force_velocity_limits_the_closing_speed() {
     let slam = |force_velocity: bool| {
         let mut p = JawParams::default();
         p.hill.force_velocity = force_velocity;
-        let mut b = Mandible::new(&AnatomyParams::default(), p);
-        let start = RigidState {
-            t: 0.0,
-            q: vec![2e-3, 0.2],
-            qdot: vec![0.0, 0.0],
-        };
-        let open = b.opening_mm(&start.q);
-        let acts: Vec<_> = CLOSERS
-            .iter()
-            .map(|&m| (m, Profile::constant(1.0)))
-            .collect();
-        let r = run(&mut b, start, &acts, 0.3);
+        let (_, open, r) = clench(p, 2e-3, 0.3);
         let peak = r
             .opening_mm
             .windows(2)
@@ -534,23 +541,12 @@ fn force_velocity_limits_the_closing_speed() {
 /// condyle back up the eminence, so the lock is between the stops, not a forward pull.
 #[test]
 fn closing_from_a_protruded_open_jaw_locks_on_the_incisal_stop() {
-    let clench = |s0: f64, incisal_stop: bool| {
+    let close_from = |s0: f64, incisal_stop: bool| {
         let p = JawParams {
             incisal_stop,
             ..JawParams::default()
         };
-        let mut b = Mandible::new(&AnatomyParams::default(), p);
-        let start = RigidState {
-            t: 0.0,
-            q: vec![s0, 0.2],
-            qdot: vec![0.0, 0.0],
-        };
-        let open = b.opening_mm(&start.q);
-        let acts: Vec<_> = CLOSERS
-            .iter()
-            .map(|&m| (m, Profile::constant(1.0)))
-            .collect();
-        let r = run(&mut b, start, &acts, 0.5);
+        let (b, open, r) = clench(p, s0, 0.5);
         assert!(r.finite);
         let q = &r.final_state.q;
         let d = (b.lower_incisor_point(q) - b.lower_incisor_rest()) * 1e3;
@@ -565,10 +561,10 @@ fn closing_from_a_protruded_open_jaw_locks_on_the_incisal_stop() {
         );
         (q[DOF_S] * 1e3, d.z)
     };
-    let (s, fwd) = clench(2e-3, true);
+    let (s, fwd) = close_from(2e-3, true);
     assert!(s.abs() < 0.2 && fwd.abs() < 0.2, "{s} mm, {fwd} mm");
-    let (s, fwd) = clench(12e-3, true);
+    let (s, fwd) = close_from(12e-3, true);
     assert!(s > 3.0 && fwd > 5.0, "no lock: {s} mm, {fwd} mm");
-    let (s, fwd) = clench(12e-3, false);
+    let (s, fwd) = close_from(12e-3, false);
     assert!(s.abs() < 0.2 && fwd.abs() < 0.2, "{s} mm, {fwd} mm");
 }
