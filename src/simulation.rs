@@ -126,9 +126,9 @@ fn factor_checksum(step: f64, values: &[f64]) -> u64 {
 
 impl SimState {
     /// Serialises to bytes (little-endian f64s behind a magic header and a length), then, when
-    /// the state keeps a factorisation, its step size and values behind their length.
+    /// the state keeps a factorisation, its length, step size, checksum and values.
     pub fn to_bytes(&self) -> Vec<u8> {
-        let factor_len = self.factor.as_ref().map_or(0, |f| 2 + f.l_values.len());
+        let factor_len = self.factor.as_ref().map_or(0, |f| 3 + f.l_values.len());
         let mut out = Vec::with_capacity(8 + 8 + 8 * (1 + 24 + 9 + self.values.len() + factor_len));
         out.extend_from_slice(STATE_MAGIC);
         out.extend_from_slice(&(self.values.len() as u64).to_le_bytes());
