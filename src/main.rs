@@ -94,6 +94,9 @@ fn case_json(n: u32, r: &CaseResult) -> serde_json::Value {
         o[*m] = v[k].into();
     }
     o["closed"] = r.metrics.closed.into();
+    o["corner_forward"] = r.metrics.corner_forward_mm.into();
+    o["corner_up"] = r.metrics.corner_up_mm.into();
+    o["corner_lateral"] = r.metrics.corner_lateral_mm.into();
     o["wall_s"] = r.wall_s.into();
     o["newton_iterations"] = r.newton_iterations.into();
     o["substeps"] = r.substeps.into();

@@ -38,6 +38,15 @@ pub struct LipMetrics {
     /// Vertical travel of the lower mid-incisor point from occlusion (mm, + up; negative as the
     /// jaw opens).
     pub jaw_incisor_height_mm: f64,
+    /// Forward displacement of the mouth corner (the commissure's skin point on the +x side, a
+    /// flesh point like a lip-corner marker) from rest (mm, + anterior); 0 without a corner
+    /// ([`LipMetricsCalculator::with_corner`]).
+    pub corner_forward_mm: f64,
+    /// Vertical displacement of the mouth corner from rest (mm, + up).
+    pub corner_up_mm: f64,
+    /// Lateral displacement of the mouth corner from rest (mm, + outward, away from the
+    /// midline: spreading; − medial: rounding).
+    pub corner_lateral_mm: f64,
 }
 
 impl std::fmt::Display for LipMetrics {
@@ -387,6 +396,8 @@ pub struct LipMetricsCalculator {
     rest_upper_z: f64,
     rest_lower_z: f64,
     mirrored: bool,
+    /// The mouth corner's node and rest position (m), x > 0.
+    corner: Option<(usize, Vec3)>,
     scratch: RefCell<OpeningScratch>,
 }
 
@@ -418,8 +429,16 @@ impl LipMetricsCalculator {
             centre_pairs,
             triangles,
             mirrored: false,
+            corner: None,
             scratch: RefCell::default(),
         }
+    }
+
+    /// The mouth-corner outputs follow node `node` (on the +x side), measured from its position
+    /// in `rest`.
+    pub fn with_corner(mut self, rest: &[Vec3], node: usize) -> Self {
+        self.corner = Some((node, rest[node]));
+        self
     }
 
     /// Re-splits the exterior `quads` into triangles along the diagonal through each quad's
@@ -502,6 +521,9 @@ impl LipMetricsCalculator {
             self.centre(x),
             &mut self.scratch.borrow_mut(),
         );
+        let corner = self
+            .corner
+            .map_or(Vec3::zeros(), |(n, rest)| (x[n] - rest) * 1e3);
         LipMetrics {
             upper_protrusion_mm: (max_z(x, &self.upper_lip) - self.rest_upper_z) * 1e3,
             lower_protrusion_mm: (max_z(x, &self.lower_lip) - self.rest_lower_z) * 1e3,
@@ -512,6 +534,9 @@ impl LipMetricsCalculator {
             jaw_opening_mm: 0.0,
             jaw_incisor_protrusion_mm: 0.0,
             jaw_incisor_height_mm: 0.0,
+            corner_forward_mm: corner.z,
+            corner_up_mm: corner.y,
+            corner_lateral_mm: corner.x,
         }
     }
 }
@@ -690,10 +715,25 @@ mod tests {
         let upper: Vec<usize> = (0..x.len()).filter(|&i| x[i].y > 0.0).collect();
         let lower: Vec<usize> = (0..x.len()).filter(|&i| x[i].y < 0.0).collect();
         let m = LipMetricsCalculator::new(&x, upper, lower, vec![(180, 540)], &q);
+        let at_rest = m.compute(&x);
+        assert_eq!(
+            (at_rest.corner_forward_mm, at_rest.corner_up_mm),
+            (0.0, 0.0)
+        );
+        let m = m.with_corner(&x, 180);
         let moved: Vec<Vec3> = x.iter().map(|p| p + Vec3::new(0.0, 0.0, 0.00337)).collect();
         let r = m.compute(&moved);
         assert!((r.upper_protrusion_mm - 3.37).abs() < 1e-9);
         assert!((r.lower_protrusion_mm - 3.37).abs() < 1e-9);
+        // The corner is a flesh point: a rigid translation moves it by exactly that much.
+        assert!((r.corner_forward_mm - 3.37).abs() < 1e-9);
+        assert!(r.corner_up_mm.abs() < 1e-12 && r.corner_lateral_mm.abs() < 1e-12);
+        let lifted: Vec<Vec3> = x
+            .iter()
+            .map(|p| p + Vec3::new(-0.0005, 0.0021, 0.0))
+            .collect();
+        let r = m.compute(&lifted);
+        assert!((r.corner_up_mm - 2.1).abs() < 1e-9 && (r.corner_lateral_mm + 0.5).abs() < 1e-9);
         assert!((r.opening_area_mm2 - std::f64::consts::PI * 30.0).abs() < 1.0);
     }
 

@@ -650,7 +650,8 @@ pub fn lip_metrics(face: &FaceModel, symmetric: bool, half: bool) -> LipMetricsC
         face.lower_lip_nodes.clone(),
         pairs,
         &face.boundary_quads,
-    );
+    )
+    .with_corner(rest, face.corner_skin_node);
     if symmetric {
         metrics = metrics.mirror_invariant(rest, &face.boundary_quads);
     }

@@ -235,6 +235,12 @@ pub enum Output {
     JawIncisorProtrusion,
     /// Vertical travel of the lower mid-incisor point (mm).
     JawIncisorHeight,
+    /// Forward displacement of the mouth corner (mm).
+    CornerForward,
+    /// Vertical displacement of the mouth corner (mm).
+    CornerUp,
+    /// Lateral displacement of the mouth corner (mm, + outward).
+    CornerLateral,
     /// Newton iterations of the last communication step.
     NewtonIterations,
     /// Rejected (halved) internal steps of the last communication step.
@@ -260,7 +266,7 @@ pub enum Output {
 
 impl Output {
     /// The metrics block (2000 + position), in value-reference order.
-    pub const METRICS: [Output; 9] = [
+    pub const METRICS: [Output; 12] = [
         Output::UpperProtrusion,
         Output::LowerProtrusion,
         Output::OpeningWidth,
@@ -270,6 +276,9 @@ impl Output {
         Output::JawOpening,
         Output::JawIncisorProtrusion,
         Output::JawIncisorHeight,
+        Output::CornerForward,
+        Output::CornerUp,
+        Output::CornerLateral,
     ];
     /// The diagnostics block (2100 + position), in value-reference order.
     pub const DIAGNOSTICS: [Output; 9] = [
@@ -316,6 +325,9 @@ impl Output {
             Output::JawOpening => Value::Real(m.jaw_opening_mm),
             Output::JawIncisorProtrusion => Value::Real(m.jaw_incisor_protrusion_mm),
             Output::JawIncisorHeight => Value::Real(m.jaw_incisor_height_mm),
+            Output::CornerForward => Value::Real(m.corner_forward_mm),
+            Output::CornerUp => Value::Real(m.corner_up_mm),
+            Output::CornerLateral => Value::Real(m.corner_lateral_mm),
             Output::NewtonIterations => count(s.newton_iterations),
             Output::Substeps => count(s.substeps),
             Output::InternalSteps => count(s.internal_steps),
@@ -974,6 +986,33 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             None,
             "Vertical travel h of the lower mid-incisor point from occlusion (+ up; negative as the jaw opens; 0 with the jaw at rest)",
+        ),
+        Output::CornerForward => (
+            "lips.cornerForward",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            None,
+            "Forward displacement from rest of the mouth corner: the skin point where the lip opening ends on the +x side, followed as a flesh point like a lip-corner marker (+ anterior)",
+        ),
+        Output::CornerUp => (
+            "lips.cornerUp",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            None,
+            "Vertical displacement from rest of the mouth corner (lips.cornerForward's flesh point; + up)",
+        ),
+        Output::CornerLateral => (
+            "lips.cornerLateral",
+            VarType::Real,
+            Some("Length"),
+            Some("mm"),
+            Some("mm"),
+            None,
+            "Lateral displacement from rest of the mouth corner (lips.cornerForward's flesh point; + away from the midline, spreading; - towards it, rounding)",
         ),
         Output::NewtonIterations => (
             "diagnostics.newtonIterations",

@@ -123,6 +123,9 @@ pub struct FaceModel {
     pub deep_free_nodes: Vec<usize>,
     /// Skin nodes on the midsagittal plane, top to bottom (the lateral lip profile).
     pub midline_skin: Vec<usize>,
+    /// The skin node at the +x mouth corner (the commissure, where the slit ends): the flesh
+    /// point of the lip-corner outputs ([`crate::metrics::LipMetrics::corner_forward_mm`]).
+    pub corner_skin_node: usize,
     /// Upper-lip margin nodes (the upper side of the opening, all depths).
     pub upper_margin_nodes: Vec<usize>,
     /// Lower-lip margin nodes.
@@ -822,6 +825,14 @@ fn build_validated(
         .filter(|&n| param[n].2 == 1.0 && param[n].0.abs() < 1e-9)
         .collect();
     midline_skin.sort_by(|&a, &b| nodes[b].y.total_cmp(&nodes[a].y));
+    // The commissure: the skin node at the end of the slit on the +x side (u = u₀, v = 0), a
+    // flesh point like a lip-corner marker.
+    let corner_skin_node = (0..face_nodes)
+        .find(|&n| {
+            let (u, vg, w) = param[n];
+            w == 1.0 && vg == 0.0 && (u - u0).abs() < 1e-9
+        })
+        .expect("the grid has a column at the mouth corner");
 
     // Margins: the slit rows, upper and lower copies.
     let mut upper_margin_nodes = Vec::new();
@@ -1044,6 +1055,7 @@ fn build_validated(
         jaw_frame_nodes,
         deep_free_nodes,
         midline_skin,
+        corner_skin_node,
         upper_margin_nodes,
         lower_margin_nodes,
         upper_margin,
