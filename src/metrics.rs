@@ -38,9 +38,10 @@ pub struct LipMetrics {
     /// Vertical travel of the lower mid-incisor point from occlusion (mm, + up; negative as the
     /// jaw opens).
     pub jaw_incisor_height_mm: f64,
-    /// Forward displacement of the mouth corner (the commissure's skin point on the +x side, a
-    /// flesh point like a lip-corner marker) from rest (mm, + anterior); 0 without a corner
-    /// ([`LipMetricsCalculator::with_corner`]).
+    /// Forward displacement of the mouth corner from rest (mm, + anterior): the commissure, the
+    /// skin node where the lips' slit ends on the +x side (`mouthWidth`/2 along the arch; the
+    /// lips touch between it and the rest opening), followed as a flesh point like a lip-corner
+    /// marker; 0 without a corner ([`LipMetricsCalculator::with_corner`]).
     pub corner_forward_mm: f64,
     /// Vertical displacement of the mouth corner from rest (mm, + up).
     pub corner_up_mm: f64,
@@ -721,6 +722,15 @@ mod tests {
             (0.0, 0.0)
         );
         let m = m.with_corner(&x, 180);
+        let at_rest = m.compute(&x);
+        assert_eq!(
+            (
+                at_rest.corner_forward_mm,
+                at_rest.corner_up_mm,
+                at_rest.corner_lateral_mm
+            ),
+            (0.0, 0.0, 0.0)
+        );
         let moved: Vec<Vec3> = x.iter().map(|p| p + Vec3::new(0.0, 0.0, 0.00337)).collect();
         let r = m.compute(&moved);
         assert!((r.upper_protrusion_mm - 3.37).abs() < 1e-9);
@@ -734,6 +744,7 @@ mod tests {
             .collect();
         let r = m.compute(&lifted);
         assert!((r.corner_up_mm - 2.1).abs() < 1e-9 && (r.corner_lateral_mm + 0.5).abs() < 1e-9);
+        assert!(r.corner_forward_mm.abs() < 1e-12);
         assert!((r.opening_area_mm2 - std::f64::consts::PI * 30.0).abs() < 1.0);
     }
 

@@ -24,10 +24,10 @@ use std::collections::HashMap;
 /// (8.3e-3 mm; session 7); the large-step tests at the end cover those steps.
 const STEP: f64 = 0.005;
 
-/// Largest |half − full| over the run's communication points per metric (Pu, Pl, W, H, A, jaw;
-/// mm, mm²) and per node position (mm), and the full model's own largest asymmetry (a node
-/// against its mirror twin's mirror image, mm).
-fn compare(n: u32, name: &str, level: MeshLevel, anatomy: AnatomyParams) -> ([f64; 6], f64, f64) {
+/// Largest |half − full| over the run's communication points per metric (Pu, Pl, W, H, A, jaw,
+/// the mouth corner's forward, up and lateral travel; mm, mm²) and per node position (mm), and
+/// the full model's own largest asymmetry (a node against its mirror twin's mirror image, mm).
+fn compare(n: u32, name: &str, level: MeshLevel, anatomy: AnatomyParams) -> ([f64; 9], f64, f64) {
     let case = scene::case(n, name).unwrap();
     let sim_of = |half_model| {
         Simulation::new(SimulationConfig {
@@ -71,9 +71,12 @@ fn compare(n: u32, name: &str, level: MeshLevel, anatomy: AnatomyParams) -> ([f6
             m.opening_height_mm,
             m.opening_area_mm2,
             m.jaw_opening_mm,
+            m.corner_forward_mm,
+            m.corner_up_mm,
+            m.corner_lateral_mm,
         ]
     };
-    let mut worst = [0.0f64; 6];
+    let mut worst = [0.0f64; 9];
     let mut worst_x = 0.0f64;
     let mut asymmetry = 0.0f64;
     let steps = (case.duration / STEP).round() as usize;
@@ -100,9 +103,9 @@ fn compare(n: u32, name: &str, level: MeshLevel, anatomy: AnatomyParams) -> ([f6
     }
     eprintln!(
         "{name} level {level:?}: max |half - full| Pu {:.1e} Pl {:.1e} W {:.1e} H {:.1e} \
-         A {:.1e} jaw {:.1e}; nodes {worst_x:.1e} mm; full model's own asymmetry \
-         {asymmetry:.1e} mm",
-        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5]
+         A {:.1e} jaw {:.1e} corner {:.1e} / {:.1e} / {:.1e}; nodes {worst_x:.1e} mm; full \
+         model's own asymmetry {asymmetry:.1e} mm",
+        worst[0], worst[1], worst[2], worst[3], worst[4], worst[5], worst[6], worst[7], worst[8]
     );
     (worst, worst_x, asymmetry)
 }
@@ -169,12 +172,24 @@ fn check(cases: &[(u32, &str)], level: MeshLevel, anatomy: AnatomyParams, scale:
             x <= asymmetry.max(NODE_FLOOR_MM),
             "{name}: nodes differ by {x} mm, more than the full model's asymmetry {asymmetry} mm"
         );
-        let tolerance = [1e-3, 1e-3, 0.25, 1e-3, 0.05, 1e-3].map(|t| t * scale);
-        for ((v, tol), label) in m
-            .iter()
-            .zip(tolerance)
-            .zip(["Pu", "Pl", "W", "H", "A", "jaw"])
-        {
+        // The corner is one node, the half's and the full model's +x twin: its travel agrees as
+        // the nodes do (the same node in both, or this fails by millimetres).
+        let node = asymmetry.max(NODE_FLOOR_MM);
+        let tolerance = [1e-3, 1e-3, 0.25, 1e-3, 0.05, 1e-3]
+            .map(|t| t * scale)
+            .into_iter()
+            .chain([node; 3]);
+        for ((v, tol), label) in m.iter().zip(tolerance).zip([
+            "Pu",
+            "Pl",
+            "W",
+            "H",
+            "A",
+            "jaw",
+            "corner forward",
+            "corner up",
+            "corner lateral",
+        ]) {
             assert!(
                 *v <= tol,
                 "{name}: {label} differs by {v} (tolerance {tol})"

@@ -994,7 +994,7 @@ fn output(o: Output, vr: u32) -> Variable {
             Some("mm"),
             Some("mm"),
             None,
-            "Forward displacement from rest of the mouth corner: the skin point where the lip opening ends on the +x side, followed as a flesh point like a lip-corner marker (+ anterior)",
+            "Forward displacement from rest of the mouth corner: the commissure, the skin node where the lips' slit ends on the +x side (anatomy.mouthWidth/2 along the arch), followed as a flesh point like a lip-corner marker (+ anterior)",
         ),
         Output::CornerUp => (
             "lips.cornerUp",

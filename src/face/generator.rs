@@ -825,8 +825,9 @@ fn build_validated(
         .filter(|&n| param[n].2 == 1.0 && param[n].0.abs() < 1e-9)
         .collect();
     midline_skin.sort_by(|&a, &b| nodes[b].y.total_cmp(&nodes[a].y));
-    // The commissure: the skin node at the end of the slit on the +x side (u = u₀, v = 0), a
-    // flesh point like a lip-corner marker.
+    // The commissure: the skin node at the end of the slit on the +x side (u = u₀, v = 0; a
+    // single node, the slit's upper and lower copies end inside it), a flesh point like a
+    // lip-corner marker.
     let corner_skin_node = (0..face_nodes)
         .find(|&n| {
             let (u, vg, w) = param[n];

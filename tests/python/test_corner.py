@@ -16,17 +16,16 @@ def test_the_corner_is_at_rest_before_any_input(fmu):
         rest = inst.outputs()
         assert all(rest[n] == 0.0 for n in CORNER), rest
         # With no input the face stays near rest (the jaw held, no gravity on the face); the
-        # rest mesh is not exactly in equilibrium with its contacts (Pu moves 0.012 mm in 25 ms
-        # at level 0), so the corner moves by as little.
+        # rest mesh is not exactly in equilibrium with its contacts: in 25 ms at level 0 Pu
+        # moves 0.012 mm and the corner 0.008 mm forward, 0.0003 mm up, 0.001 mm out (session 23).
         last = drive(inst, {}, 0.0, 5)[-1]
-        print({n: last[n] for n in CORNER})
         assert all(abs(last[n]) < 0.05 for n in CORNER), last
 
 
 def test_rounding_draws_the_corners_in_and_forward(fmu):
     # Upper ring 3 + lower ring 2, all layers, the paper's ramp (experiment 2's rounding case).
-    # Measured at level 1 (lipjaw reproduce --experiment 2 --json, session 23): forward 7.0,
-    # up 0.3, lateral -7.3 mm; the opening's width W 14.3 mm.
+    # Measured here at level 0 (session 23): forward 7.04, up 0.30, lateral -7.24 mm (level 1,
+    # lipjaw reproduce --experiment 2 --json: 7.02 / 0.29 / -7.31).
     inputs = {n: lx.paper_ramp(lx.OO_LEVEL) for n in lx.upper_lower_all_layers(3, 2)}
     with Instance(fmu) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0})
@@ -37,9 +36,9 @@ def test_rounding_draws_the_corners_in_and_forward(fmu):
 
 
 def test_the_corner_drops_with_the_jaw_but_less_than_the_incisors(fmu):
-    # Experiment 3's openers with the OO inactive: the corners hang from the cheeks and the
-    # lower lip, so they drop with the jaw by a part of the incisors' drop (session 23, level 1,
-    # experiment 3 with the OO active: jaw21 corner 8.9 mm down for 21.2 mm of jaw opening).
+    # The openers at experiment 3's top level with the OO inactive: the corners hang from the
+    # cheeks and the lower lip, so they drop with the jaw by a part of the incisors' drop
+    # (measured here at level 0, session 23: 11.0 mm for the incisors' 24.6 mm).
     openers = {m: [(0.0, 0.0), (0.3, 0.1875)] for m in lx.JAW_OPENERS}
     with Instance(fmu) as inst:
         inst.initialize({lx.MESH_LEVEL_PARAM: 0, lx.SCENE_JAW_PARAM: True})
