@@ -27,7 +27,7 @@ use crate::anatomy::{
     AnatomyError, AnatomyParams, LOWER_INCISAL_RADIUS_MM, TEETH_TRANSITION_MM, transition_ramp,
 };
 use crate::config::MeshLevel;
-use crate::contact::{LatticeRule, TeethProfile};
+use crate::contact::{LatticeRule, SurfacePoint, TeethProfile};
 use crate::mesh::HexMesh;
 use crate::scene::{Layer, LipHalf, OoSet};
 use std::collections::HashMap;
@@ -478,6 +478,7 @@ impl Geometry {
 /// less 90 % of the tolerance; each node moves by the most any of its faces asks, radially off
 /// the arch's axis, with its coincident copies, and by at most its `cap` (m; [`LIFT_CAP_MM`]
 /// and a quarter of its deep element) in all. Up to ten passes, until no face cuts deeper.
+/// Returns how far each node moved (m).
 /// The profile is the jaw-at-rest one (the upper incisors and, below their ramp's foot, the
 /// lower incisors' labial face as one surface), which at rest is where the dynamic jaw's two
 /// surfaces lie too; `lower_teeth` only sets the lattice's spacing, as in the contact.
@@ -494,7 +495,7 @@ fn lift_faces_off_teeth(
     cap: &[f64],
     teeth: &TeethProfile,
     lower_teeth: &TeethProfile,
-) {
+) -> HashMap<usize, f64> {
     let tolerance = DEEP_CHORD_TOLERANCE_MM * 1e-3;
     let target = 0.9 * tolerance;
     let rule = LatticeRule::for_teeth(&[*teeth, *lower_teeth]);
@@ -518,11 +519,8 @@ fn lift_faces_off_teeth(
             let mut depth = 0.0f64;
             for i in 0..=ns {
                 for j in 0..=nt {
-                    let (s, t) = (i as f64 / ns as f64, j as f64 / nt as f64);
-                    let p = nodes[q[0]] * ((1.0 - s) * (1.0 - t))
-                        + nodes[q[1]] * (s * (1.0 - t))
-                        + nodes[q[2]] * (s * t)
-                        + nodes[q[3]] * ((1.0 - s) * t);
+                    let p = SurfacePoint::bilinear(*q, i as f64 / ns as f64, j as f64 / nt as f64)
+                        .position(nodes);
                     let (g, n, _) = teeth.gap(&p);
                     depth = depth.max(-g / n.norm().max(1e-12));
                 }
@@ -573,6 +571,7 @@ fn lift_faces_off_teeth(
             break;
         }
     }
+    lifted
 }
 
 /// The most [`lift_faces_off_teeth`] moves a node (mm); it moves none by more than a quarter of
@@ -928,19 +927,11 @@ fn build_validated(
     node_role.extend([NodeRole::Mandible, NodeRole::Mandible]);
 
     // The deep faces that still cut the teeth at rest beyond the tolerance come off them.
-    let sliding: Vec<[usize; 4]> = {
-        let mut free = vec![false; nodes.len()];
-        for &n in &deep_free_nodes {
-            free[n] = true;
-        }
-        boundary_quads
-            .iter()
-            .filter(|q| q.iter().all(|&n| free[n]))
-            .copied()
-            .collect()
-    };
-    let rest = nodes.clone();
-    if lift {
+    let lifts = if lift {
+        let sliding: Vec<[usize; 4]> =
+            sliding_quads(&boundary_quads, &deep_free_nodes, nodes.len())
+                .copied()
+                .collect();
         // Each deep node's cap: a quarter of its thinnest element through the thickness (the
         // element's edge from it to the node above it in the same grid column), at most
         // LIFT_CAP_MM.
@@ -959,13 +950,10 @@ fn build_validated(
                 }
             }
         }
-        lift_faces_off_teeth(&mut nodes, &sliding, &cap, &teeth, &lower_teeth);
-    }
-    let lifts: Vec<f64> = rest
-        .iter()
-        .zip(&nodes)
-        .map(|(a, b)| (b - a).norm())
-        .collect();
+        lift_faces_off_teeth(&mut nodes, &sliding, &cap, &teeth, &lower_teeth)
+    } else {
+        HashMap::new()
+    };
 
     // Tributary areas on contact surfaces.
     let mut node_area = vec![0.0; nodes.len()];
@@ -998,8 +986,8 @@ fn build_validated(
         ..Default::default()
     };
     let report = MeshReport {
-        lifted_nodes: lifts.iter().filter(|&&d| d > 0.0).count(),
-        max_lift_mm: lifts.iter().copied().fold(0.0, f64::max) * 1e3,
+        lifted_nodes: lifts.values().filter(|&&d| d > 0.0).count(),
+        max_lift_mm: lifts.values().copied().fold(0.0, f64::max) * 1e3,
         ..MeshReport::of(&mesh, face_nodes)
     };
     // The anatomy's checks name the parameter behind each known way to break the mesh; this
@@ -1075,19 +1063,31 @@ fn build_validated(
     Ok(model)
 }
 
+/// The `quads` whose four nodes are among `deep_free` (of `n_nodes`): the sliding deep surface
+/// ([`FaceModel::sliding_deep_quads`]).
+fn sliding_quads<'a>(
+    quads: &'a [[usize; 4]],
+    deep_free: &[usize],
+    n_nodes: usize,
+) -> impl Iterator<Item = &'a [usize; 4]> {
+    let mut free = vec![false; n_nodes];
+    for &n in deep_free {
+        free[n] = true;
+    }
+    quads.iter().filter(move |q| q.iter().all(|&n| free[n]))
+}
+
 impl FaceModel {
     /// The quads of the sliding deep surface: exterior quads whose four nodes are free deep
     /// nodes (a quad with an attached node does not slide on the teeth). The teeth contact puts
     /// its slave lattice on these ([`crate::simulation::teeth_slave_points`]) and the
     /// penetration audit its probes ([`crate::contact::PenetrationAudit`]).
     pub fn sliding_deep_quads(&self) -> impl Iterator<Item = &[usize; 4]> {
-        let mut free = vec![false; self.mesh.nodes.len()];
-        for &n in &self.deep_free_nodes {
-            free[n] = true;
-        }
-        self.boundary_quads
-            .iter()
-            .filter(move |q| q.iter().all(|&n| free[n]))
+        sliding_quads(
+            &self.boundary_quads,
+            &self.deep_free_nodes,
+            self.mesh.nodes.len(),
+        )
     }
 
     /// Element sets by the paper's names: `upper.S1` … and node sets `skull`, `mandible`,
